@@ -104,6 +104,14 @@ impl GeometryArgs {
             || self.contact_angle.is_some()
     }
 
+    /// True for a catalogue entry whose internal geometry is estimated.
+    fn is_estimated(&self) -> bool {
+        self.bearing
+            .as_deref()
+            .and_then(|n| catalogue::lookup(n).ok())
+            .is_some_and(|e| !e.provenance.is_published())
+    }
+
     fn geometry(&self) -> Result<BearingGeometry> {
         if let Some(name) = &self.bearing {
             return Ok(catalogue::lookup(name)?.geometry());
@@ -202,6 +210,10 @@ struct DiagnoseArgs {
     /// Draw the band search (a kurtogram map of the candidate bands) to a PNG file.
     #[arg(long, value_name = "PATH", conflicts_with = "band")]
     band_png: Option<PathBuf>,
+    /// Uncertainty of the contact angle, ± degrees: widens the window of expected hit
+    /// spacings (default 5 for a catalogue entry whose geometry is estimated, else 0).
+    #[arg(long, value_name = "DEG")]
+    contact_angle_uncertainty: Option<f64>,
     /// Exit with code 1 when a fault is found (any verdict but none).
     #[arg(long)]
     fail_on_fault: bool,
@@ -273,6 +285,12 @@ fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
         cfg.band = parse_band(b)?;
     }
     cfg.filter_order = a.filter_order;
+    cfg.matching.contact_angle_uncertainty_deg = match a.contact_angle_uncertainty {
+        Some(u) if u.is_finite() && (0.0..=45.0).contains(&u) => u,
+        Some(u) => bail!("--contact-angle-uncertainty {u}: expected 0 to 45 degrees"),
+        None if a.geometry.is_estimated() => 5.0,
+        None => 0.0,
+    };
     cfg.histogram.bin_width_deg = a.bin_width;
     cfg.histogram.validate()?;
     cfg.histogram.statistic = match a.statistic {

@@ -45,12 +45,15 @@ use crate::amplitude::{amplitude, AmplitudeKind};
 use crate::angle::{self, AngleConfig, Direction, Pass};
 use crate::band::{select_band, BandSearchConfig, BandSelection, RescoreStages};
 use crate::bearing::{BearingGeometry, CharacteristicAngles, Orders};
+use crate::confidence::{self, ConfidenceConfig, GroupConfidence};
 use crate::error::DiagnoseError;
 use crate::filter::butterworth_bandpass;
 use crate::histogram::{self, AngleHistogram, HistogramConfig};
-use crate::matching::{self, GroupExtent, MatchConfig, MatchResult, Verdict};
+use crate::matching::{self, GroupExtent, Hypotheses, MatchConfig, MatchResult, Verdict};
+use crate::order::{OrderAccumulator, OrderConfig, OrderEvidence};
 use crate::peaks::{self, PeakAnalysis, PeakConfig};
 use crate::recording::Recording;
+use crate::severity::{self, Severity};
 
 /// How the band-pass band is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -103,6 +106,11 @@ pub struct DiagnoseConfig {
     pub peaks: PeakConfig,
     /// Matching settings.
     pub matching: MatchConfig,
+    /// Confidence settings.
+    pub confidence: ConfidenceConfig,
+    /// Envelope order spectrum settings (the second line of evidence on one-way rotation).
+    /// `samples_per_rev` is raised, if needed, to four times the highest fault order.
+    pub order: OrderConfig,
 }
 
 impl DiagnoseConfig {
@@ -118,6 +126,8 @@ impl DiagnoseConfig {
             histogram: HistogramConfig::default(),
             peaks: PeakConfig::default(),
             matching: MatchConfig::default(),
+            confidence: ConfidenceConfig::default(),
+            order: OrderConfig::default(),
         }
     }
 }
@@ -180,6 +190,14 @@ pub struct Diagnosis {
     pub peaks: PeakAnalysis,
     /// Matching and scores.
     pub matching: MatchResult,
+    /// Confidence of every group, in the order of `peaks.groups`.
+    pub group_confidence: Vec<GroupConfidence>,
+    /// Confidence of the verdict in [0, 1] (see [`crate::confidence`]).
+    pub confidence: f64,
+    /// The envelope order spectrum's evidence.
+    pub order_evidence: OrderEvidence,
+    /// Spall size and hit locations.
+    pub severity: Severity,
 }
 
 /// Samples left out at each end of the record for a band with lower edge `lo_hz`: the
@@ -295,22 +313,15 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         &shaft.passes,
         &cfg.histogram,
     )?;
+    let mut orders_acc = order_accumulator(&cfg.geometry, &cfg.order)?;
+    push_moving(&mut orders_acc, &shaft.angle_deg, &amp, &shaft.direction)?;
+    drop(amp);
     let peaks = peaks::find(&hist, &peak_cfg);
-    let extents: Vec<GroupExtent> = peaks
-        .groups
-        .iter()
-        .map(|g| GroupExtent {
-            first_deg: g.peaks[0].angle_deg,
-            last_deg: g.peaks[g.peaks.len() - 1].angle_deg,
-        })
-        .collect();
-    let covered = peaks.covered_intervals(&hist);
-    let matching = matching::match_groups(&extents, &angles, &covered, &cfg.matching);
-
     let motion = summarise_motion(&shaft, &hist, &peaks);
-    let explanation = explain(&matching, &peaks, &angles, &motion);
+    let ev = assess(cfg, &hist, &peaks, orders_acc);
+    let explanation = explain(&ev, &peaks, &angles, &motion);
     Ok(Diagnosis {
-        verdict: matching.verdict,
+        verdict: ev.matching.verdict,
         explanation,
         geometry: cfg.geometry,
         orders: cfg.geometry.orders(),
@@ -326,8 +337,112 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         motion,
         histogram: hist,
         peaks,
-        matching,
+        matching: ev.matching,
+        group_confidence: ev.group_confidence,
+        confidence: ev.confidence,
+        order_evidence: ev.order_evidence,
+        severity: ev.severity,
     })
+}
+
+/// The order-spectrum accumulator for a bearing: `samples_per_rev` raised to at least four
+/// times the highest order of interest (BPFI + 1 or 2×BSF + FTF), as a power of two.
+pub fn order_accumulator(
+    geometry: &BearingGeometry,
+    cfg: &OrderConfig,
+) -> Result<OrderAccumulator, DiagnoseError> {
+    let o = geometry.orders();
+    let top = (o.bpfi + 1.0).max(o.two_bsf + o.ftf);
+    let mut c = *cfg;
+    c.samples_per_rev = c
+        .samples_per_rev
+        .max(((4.0 * top).ceil() as usize).next_power_of_two());
+    OrderAccumulator::new(c)
+}
+
+/// Feeds the moving samples (not dwell, not the end guards) to the order accumulator, run by
+/// run.
+pub fn push_moving(
+    acc: &mut OrderAccumulator,
+    shaft_angle_deg: &[f64],
+    envelope: &[f64],
+    direction: &[Direction],
+) -> Result<(), DiagnoseError> {
+    let n = shaft_angle_deg
+        .len()
+        .min(envelope.len())
+        .min(direction.len());
+    let mut i = 0;
+    while i < n {
+        if direction[i] == Direction::Dwell {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && direction[i] != Direction::Dwell {
+            i += 1;
+        }
+        acc.push(&shaft_angle_deg[start..i], &envelope[start..i])?;
+    }
+    Ok(())
+}
+
+/// Everything the diagnosis concludes from the histogram's peaks and the order spectrum.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assessment {
+    /// Matching and scores.
+    pub matching: MatchResult,
+    /// Confidence of every group.
+    pub group_confidence: Vec<GroupConfidence>,
+    /// Confidence of the verdict.
+    pub confidence: f64,
+    /// The order spectrum's evidence.
+    pub order_evidence: OrderEvidence,
+    /// Spall size and hit locations.
+    pub severity: Severity,
+}
+
+/// The stages after peak finding: matching against the slip- and contact-angle-aware
+/// hypotheses, confidences, the order-spectrum evidence and the severity.
+pub fn assess(
+    cfg: &DiagnoseConfig,
+    hist: &AngleHistogram,
+    peaks: &PeakAnalysis,
+    orders_acc: OrderAccumulator,
+) -> Assessment {
+    let extents: Vec<GroupExtent> = peaks
+        .groups
+        .iter()
+        .map(|g| GroupExtent {
+            first_deg: g.peaks[0].angle_deg,
+            last_deg: g.peaks[g.peaks.len() - 1].angle_deg,
+        })
+        .collect();
+    let covered = peaks.covered_intervals(hist);
+    let hyp = Hypotheses::new(&cfg.geometry, &cfg.matching);
+    let matching = matching::match_hypotheses(&extents, &hyp, &covered, &cfg.matching);
+    let group_confidence = confidence::groups(hist, peaks, &cfg.confidence);
+    let confidence = confidence::verdict(&matching, peaks, &group_confidence, &cfg.confidence);
+    let order_evidence = orders_acc.finish().evidence(&cfg.geometry.orders(), &hyp);
+    let fault = matching.verdict.fault();
+    let on_comb = fault
+        .and_then(|f| matching.comb(f))
+        .map(|c| c.groups.clone())
+        .unwrap_or_default();
+    let severity = severity::estimate(
+        &cfg.geometry,
+        fault,
+        &peaks.groups,
+        &on_comb,
+        hist.bin_width_deg,
+    );
+    Assessment {
+        matching,
+        group_confidence,
+        confidence,
+        order_evidence,
+        severity,
+    }
 }
 
 fn summarise_motion(
@@ -374,39 +489,84 @@ fn summarise_motion(
     }
 }
 
+/// A fault's name for sentences: "outer race", "inner race", "ball".
+fn spoken(kind: crate::bearing::FaultKind) -> String {
+    kind.as_str().replace('_', " ")
+}
+
+/// What the order spectrum says, as a clause for the explanation.
+fn order_clause(ev: &OrderEvidence, verdict: Verdict) -> String {
+    match ev {
+        OrderEvidence::NotApplicable { .. } => String::new(),
+        OrderEvidence::Applied { best, lines, .. } => match (best, verdict.fault()) {
+            (Some(b), Some(f)) if *b == f => {
+                let l = ev.line(f).expect("the best line exists");
+                format!(
+                    " The envelope order spectrum agrees: a line at order {:.2} stands {:.1}× \
+                     above its floor.",
+                    l.peak_order, l.peak_to_floor
+                )
+            }
+            (Some(b), Some(_)) => format!(
+                " The envelope order spectrum disagrees: its strongest line is the {}'s.",
+                spoken(*b)
+            ),
+            (Some(b), None) => {
+                let l = ev.line(*b).expect("the best line exists");
+                format!(
+                    " The envelope order spectrum points to the {} (order {:.2}, {:.1}× its \
+                     floor).",
+                    spoken(*b),
+                    l.peak_order,
+                    l.peak_to_floor
+                )
+            }
+            (None, _) if !lines.is_empty() => {
+                " The envelope order spectrum shows no significant line at a fault order."
+                    .to_string()
+            }
+            _ => String::new(),
+        },
+    }
+}
+
 fn explain(
-    m: &MatchResult,
+    ev: &Assessment,
     peaks: &PeakAnalysis,
     angles: &CharacteristicAngles,
     motion: &MotionSummary,
 ) -> String {
+    let m = &ev.matching;
     let groups = &peaks.groups;
+    let orders = order_clause(&ev.order_evidence, m.verdict);
     match m.verdict {
         Verdict::None => format!(
             "No band of the histogram rises significantly above the noise floor (threshold z = \
-             {:.1} over {} bands), so no fault is seen over the {:.0}° of shaft angle covered.",
-            peaks.z_threshold, peaks.bands_tested, motion.coverage_deg
+             {:.1} over {} bands), so no fault is seen over the {:.0}° of shaft angle covered \
+             (confidence {:.2}).{orders}",
+            peaks.z_threshold, peaks.bands_tested, motion.coverage_deg, ev.confidence
         ),
         Verdict::Unidentified if groups.len() == 1 => {
             let largest = angles.outer_race.max(angles.inner_race);
             format!(
-                "One significant peak group at {:.1}° shows that a fault is present, but a single \
-                 group cannot isolate its type. A stroke longer than {:.0}° (the largest \
-                 characteristic angle) would show a second group.",
-                groups[0].angle_deg, largest
+                "One significant peak group at {:.1}° (confidence {:.2}) shows that a fault is \
+                 present, but a single group cannot isolate its type: a stroke longer than {:.0}° \
+                 (the largest characteristic angle) would show a second group.{orders}",
+                groups[0].angle_deg, ev.confidence, largest
             )
         }
         Verdict::Unidentified => {
             let best = m.scores[0];
             let second = m.scores[1];
             format!(
-                "{} peak groups are significant, but their spacings do not single out a fault \
-                 type: the best hypothesis, {} (score {:.2}), does not clearly beat {} (score \
-                 {:.2}).",
+                "{} peak groups are significant (a fault is present, confidence {:.2}), but \
+                 their spacings do not single out a fault type: the best hypothesis, {} (score \
+                 {:.2}), does not clearly beat {} (score {:.2}).{orders}",
                 groups.len(),
-                best.fault.as_str().replace('_', " "),
+                ev.confidence,
+                spoken(best.fault),
                 best.score,
-                second.fault.as_str().replace('_', " "),
+                spoken(second.fault),
                 second.score
             )
         }
@@ -423,10 +583,15 @@ fn explain(
                 .iter()
                 .find(|s| s.fault != fault)
                 .map_or(0.0, |s| s.score);
+            let comb = m
+                .comb(fault)
+                .filter(|c| c.groups.len() > 2)
+                .map(|c| format!(" ({} groups on one comb)", c.groups.len()))
+                .unwrap_or_default();
             format!(
                 "{} peak groups; the spacing {:.1}° between the groups at {:.1}° and {:.1}° \
-                 matches {}× the {} characteristic angle ({:.1}°, error {:+.1}°). Score {:.2} \
-                 against {:.2} for the next hypothesis.",
+                 matches {}× the {} characteristic angle ({:.1}°, error {:+.1}°){comb}. Score \
+                 {:.2} against {:.2} for the next hypothesis, confidence {:.2}.{orders}",
                 groups.len(),
                 best.spacing_deg,
                 groups[best.first].angle_deg,
@@ -436,7 +601,8 @@ fn explain(
                 angles.of(fault),
                 best.error_deg,
                 m.scores[0].score,
-                runner
+                runner,
+                ev.confidence
             )
         }
     }

@@ -1,20 +1,42 @@
 //! Matching group spacings to the fault characteristic angles, and the verdict.
 //!
-//! For every pair of groups (not only neighbours) and every fault kind with characteristic
-//! angle α, the spacing `s` is compared with the nearest multiple `kα`, `1 ≤ k ≤ max_multiple`:
-//! hits outside the load zone can be missing, so a gap of two or three intervals is still
-//! evidence, but weaker. The pair score is
+//! # Expected spacings: a window per fault
+//! A fault of characteristic angle α is struck every α of shaft rotation only under pure rolling
+//! at the nominal contact angle ψ. Two effects move the spacing, and both are modelled
+//! explicitly as a *window* `[α_lo, α_hi]` of spacings per fault ([`Hypotheses`]):
 //!
-//! `exp(−½ (e / σ)²) / k`, with `e = s − kα` and `σ = tolerance / 2`,
+//! - **Cage slip.** The cage lags the shaft: `dθ_cage = FTF (1 − s) dθ_shaft` with
+//!   `0 ≤ s ≤` [`MatchConfig::slip_fraction`] (the model of [`crate::synth`]; slip at low speed
+//!   and light load is what the paper's abstract calls predominant). The balls then pass a point
+//!   of the outer race less often, so the outer-race spacing grows by `1 / (1 − s)`; they pass a
+//!   point of the inner race (which turns with the shaft at the rate `1 − FTF (1 − s)` relative
+//!   to the cage) more often, so the inner-race spacing shrinks by
+//!   `(1 − FTF) / (1 − FTF + FTF s)`. A ball's spin follows the race it keeps rolling on: the
+//!   inner race (the inner-race factor) or the outer race (the outer-race factor); the ball's
+//!   window is the union of both.
+//! - **Contact angle.** Every angle depends on `d cos ψ / D` (see [`crate::bearing`]). When ψ is
+//!   only known to ±δψ ([`MatchConfig::contact_angle_uncertainty_deg`], e.g. for an *estimated*
+//!   catalogue entry, or an angular-contact bearing whose load changes ψ) the window spans the
+//!   angles at `|ψ| − δψ` and `|ψ| + δψ` (cos ψ is monotonic on [0°, 90°], so the ends suffice).
 //!
-//! The spacing of two groups is measured centre to centre. When one of them shows a single
-//! peak (its weaker entry or exit fell below the threshold), its centre is off by half the
-//! spall width, so the first-to-first and last-to-last spacings are tried as well and the best
-//! kept: the peak that was seen still lies one characteristic angle from its twin.
+//! Both grow with the angle travelled: a spacing of `k` intervals has the window
+//! `[k α_lo, k α_hi]`.
 //!
-//! The tolerance grows with the angle travelled, to allow for cage slip:
-//! `tolerance = base_tolerance_deg + slip_fraction · s`. A fault's score is the sum of its best
-//! pair scores.
+//! # Pair scores
+//! For every pair of groups (not only neighbours) and every fault, the spacing `s` is compared
+//! with the windows of the multiples `k = 1 … max_multiple` (hits outside the load zone can be
+//! missing, so a gap of two or three intervals is still evidence, but weaker). With `δ` the
+//! distance from `s` to the window (0 inside) and `σ = base_tolerance_deg / 2` (band
+//! quantisation and centre error), the pair score is
+//!
+//! `exp(−½ (δ / σ)²) / k`,
+//!
+//! best over `k`. A pair is *within tolerance* when `δ ≤ base_tolerance_deg`. The spacing of two
+//! groups is measured centre to centre; when one of them shows a single peak (its weaker entry or
+//! exit fell below the threshold), its centre is off by half the spall width, so the
+//! first-to-first and last-to-last spacings are tried as well and the best kept: the peak that
+//! was seen still lies one characteristic angle from its twin. A fault's score is the sum of its
+//! pair scores over all pairs.
 //!
 //! # Missing intermediate hits
 //! A multiple `k ≥ 2` predicts `k − 1` hits in between. When such an angle lies in the covered
@@ -27,12 +49,21 @@
 //! - inner race, 0.85: the spall turns with the shaft, 80° further round the bearing at every
 //!   hit, and often out of the load zone, so hits are expected to be missing.
 //!
+//! # Comb evidence
+//! For every fault, the groups linked by pairs within tolerance form combs (connected sets);
+//! the largest is fitted by least squares, `centre_j = φ + n_j · spacing`, with `n_j` the
+//! integer tooth index of group `j`. [`CombEvidence`] gives its groups, their tooth indices, the
+//! fitted spacing, the apparent slip (fitted over nominal, minus one), the RMS residual, the
+//! covered teeth with no group, and the groups the comb leaves unexplained. It is the evidence
+//! behind the score, for the report.
+//!
 //! # Verdict
 //! - no group: [`Verdict::None`];
 //! - one group: [`Verdict::Unidentified`] (a fault is present, its type cannot be isolated —
 //!   paper section VI);
-//! - otherwise the best-scoring fault, if its score reaches [`MatchConfig::min_score`] and
-//!   beats the runner-up by [`MatchConfig::decisive_ratio`]; else [`Verdict::Unidentified`].
+//! - otherwise the best-scoring fault, if its score reaches [`MatchConfig::min_score`], it has
+//!   a pair within tolerance, and it beats the runner-up by [`MatchConfig::decisive_ratio`];
+//!   else [`Verdict::Unidentified`].
 //!
 //! ```
 //! use angle_diag::bearing::BearingGeometry;
@@ -45,15 +76,20 @@
 
 use serde::Serialize;
 
-use crate::bearing::{CharacteristicAngles, FaultKind};
+use crate::bearing::{BearingGeometry, CharacteristicAngles, FaultKind};
 
 /// Matching settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MatchConfig {
-    /// Tolerance at zero spacing, degrees: band quantisation and centre error. Default 1.5.
+    /// Tolerance outside the window of expected spacings, degrees: band quantisation and centre
+    /// error. Default 1.5.
     pub base_tolerance_deg: f64,
-    /// Extra tolerance per degree of spacing, for cage slip. Default 0.03 (3 % slip).
+    /// Largest cage slip fraction `s` allowed (see the module docs): the window of expected
+    /// spacings spans `0 ≤ s ≤ slip_fraction`. Default 0.03 (3 % slip).
     pub slip_fraction: f64,
+    /// Uncertainty of the contact angle, ± degrees: widens the window of expected spacings.
+    /// Default 0 (the contact angle is known).
+    pub contact_angle_uncertainty_deg: f64,
     /// Largest multiple of the characteristic angle considered. Default 4.
     pub max_multiple: u32,
     /// A fault needs at least this score to be named. Default 0.45: one pair at the
@@ -71,6 +107,7 @@ impl Default for MatchConfig {
         Self {
             base_tolerance_deg: 1.5,
             slip_fraction: 0.03,
+            contact_angle_uncertainty_deg: 0.0,
             max_multiple: 4,
             min_score: 0.45,
             decisive_ratio: 2.0,
@@ -134,6 +171,108 @@ impl std::fmt::Display for Verdict {
     }
 }
 
+/// The spacings one fault kind can produce between consecutive hits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FaultAngle {
+    /// The fault kind.
+    pub fault: FaultKind,
+    /// Characteristic angle at the nominal contact angle without slip, degrees.
+    pub nominal_deg: f64,
+    /// Smallest and largest spacing under the slip and contact-angle ranges, degrees.
+    pub window_deg: [f64; 2],
+}
+
+impl FaultAngle {
+    /// The window of `k` intervals, degrees.
+    pub fn window_of(&self, k: u32) -> [f64; 2] {
+        let k = f64::from(k);
+        [k * self.window_deg[0], k * self.window_deg[1]]
+    }
+
+    /// Half the width of the one-interval window, degrees.
+    pub fn half_width_deg(&self) -> f64 {
+        0.5 * (self.window_deg[1] - self.window_deg[0])
+    }
+}
+
+/// The three fault hypotheses with their windows of expected spacings (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Hypotheses {
+    /// Outer race, inner race, ball (both races), in [`FaultKind::ALL`] order.
+    pub faults: [FaultAngle; 3],
+}
+
+impl Hypotheses {
+    /// Windows from the bearing geometry: cage slip `0 … cfg.slip_fraction` and contact angle
+    /// `|ψ| ± cfg.contact_angle_uncertainty_deg`.
+    pub fn new(geometry: &BearingGeometry, cfg: &MatchConfig) -> Self {
+        let nominal = geometry.characteristic_angles_deg();
+        let psi = geometry.contact_angle_rad.abs().to_degrees();
+        let du = cfg.contact_angle_uncertainty_deg.abs();
+        let psis = [(psi - du).max(0.0), psi, (psi + du).min(89.0)];
+        let s = cfg.slip_fraction.clamp(0.0, 0.5);
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in psis {
+            let g = BearingGeometry {
+                contact_angle_rad: p.to_radians(),
+                ..*geometry
+            };
+            let a = g.characteristic_angles_deg();
+            let ftf = g.orders().ftf;
+            // Spacing factors at slip 0 and at the largest slip (both are monotonic in s).
+            let outer = 1.0 / (1.0 - s);
+            let inner = (1.0 - ftf) / (1.0 - ftf + ftf * s);
+            let cands = [
+                [a.outer_race, a.outer_race * outer],
+                [a.inner_race * inner, a.inner_race],
+                [a.ball * inner.min(outer), a.ball * inner.max(outer)],
+            ];
+            for i in 0..3 {
+                lo[i] = lo[i].min(cands[i][0]).min(cands[i][1]);
+                hi[i] = hi[i].max(cands[i][0]).max(cands[i][1]);
+            }
+        }
+        let mk = |i: usize, kind: FaultKind| FaultAngle {
+            fault: kind,
+            nominal_deg: nominal.of(kind),
+            window_deg: [lo[i], hi[i]],
+        };
+        Self {
+            faults: [
+                mk(0, FaultKind::OuterRace),
+                mk(1, FaultKind::InnerRace),
+                mk(2, FaultKind::Ball),
+            ],
+        }
+    }
+
+    /// Windows without the geometry: `α (1 ± slip_fraction)` around each angle (the contact
+    /// angle is taken as known).
+    pub fn symmetric(angles: &CharacteristicAngles, cfg: &MatchConfig) -> Self {
+        let s = cfg.slip_fraction.abs();
+        let mk = |kind: FaultKind| {
+            let a = angles.of(kind);
+            FaultAngle {
+                fault: kind,
+                nominal_deg: a,
+                window_deg: [a * (1.0 - s), a * (1.0 + s)],
+            }
+        };
+        Self {
+            faults: FaultKind::ALL.map(mk),
+        }
+    }
+
+    /// The hypothesis of a fault kind.
+    pub fn of(&self, kind: FaultKind) -> &FaultAngle {
+        &self.faults[FaultKind::ALL
+            .iter()
+            .position(|&k| k == kind)
+            .expect("ALL holds every kind")]
+    }
+}
+
 /// Where a group lies: its first and last peak, degrees.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GroupExtent {
@@ -169,16 +308,30 @@ pub struct SpacingMatch {
     pub fault: FaultKind,
     /// Measured spacing, degrees (the best of centre, first-peak and last-peak spacing).
     pub spacing_deg: f64,
-    /// The multiple of the characteristic angle nearest the spacing.
+    /// The multiple of the characteristic angle that fits best.
     pub multiple: u32,
-    /// `multiple × characteristic angle`, degrees.
+    /// `multiple ×` the nominal characteristic angle, degrees.
     pub expected_deg: f64,
     /// `spacing − expected`, degrees.
     pub error_deg: f64,
-    /// The tolerance at this spacing, degrees.
+    /// The window of expected spacings at this multiple (slip and contact angle), degrees.
+    pub window_deg: [f64; 2],
+    /// Distance from the spacing to the window (0 inside), degrees.
+    pub distance_deg: f64,
+    /// Half the window plus the base tolerance: how far from the window's middle a spacing
+    /// may lie and still count as within tolerance, degrees.
     pub tolerance_deg: f64,
-    /// Pair score in [0, 1].
+    /// Pair score in [0, 1], after the missing-hit factors.
     pub score: f64,
+    /// Covered intermediate hits that the multiple predicts and no group shows.
+    pub missing_hits: u32,
+}
+
+impl SpacingMatch {
+    /// True when the spacing lies within the base tolerance of the window.
+    pub fn within_tolerance(&self, cfg: &MatchConfig) -> bool {
+        self.distance_deg <= cfg.base_tolerance_deg
+    }
 }
 
 /// A fault hypothesis and its total score.
@@ -188,8 +341,33 @@ pub struct FaultScore {
     pub fault: FaultKind,
     /// Sum of the pair scores.
     pub score: f64,
-    /// Pairs whose error is within the tolerance.
+    /// Pairs whose spacing is within tolerance.
     pub pairs_within_tolerance: usize,
+}
+
+/// The comb of one fault kind that explains the most groups (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CombEvidence {
+    /// The fault kind.
+    pub fault: FaultKind,
+    /// The groups on the comb, by angle (indices into the groups).
+    pub groups: Vec<usize>,
+    /// Tooth index of each of those groups (the first is 0).
+    pub teeth: Vec<i64>,
+    /// The pairs within tolerance that link them, [first, second].
+    pub pairs: Vec<[usize; 2]>,
+    /// Least-squares spacing of the comb, degrees (None with fewer than two groups).
+    pub spacing_deg: Option<f64>,
+    /// The nominal characteristic angle, degrees.
+    pub nominal_deg: f64,
+    /// `spacing / nominal − 1`: the apparent slip (negative for a short spacing).
+    pub apparent_slip: Option<f64>,
+    /// RMS distance of the groups from the fitted comb, degrees.
+    pub residual_deg: Option<f64>,
+    /// Covered teeth between the first and the last with no group.
+    pub missing_teeth: usize,
+    /// Groups not on the comb.
+    pub unexplained_groups: usize,
 }
 
 /// The result of matching.
@@ -199,35 +377,94 @@ pub struct MatchResult {
     pub verdict: Verdict,
     /// Scores of every fault kind, best first.
     pub scores: Vec<FaultScore>,
-    /// Every pair against every fault kind, by pair then fault.
+    /// Every pair against every fault kind, by pair then fault (in [`FaultKind::ALL`] order).
     pub matches: Vec<SpacingMatch>,
+    /// The comb of every fault kind, in [`FaultKind::ALL`] order.
+    pub combs: Vec<CombEvidence>,
+    /// The hypotheses the groups were matched against.
+    pub hypotheses: Hypotheses,
 }
 
-/// Scores one spacing against one characteristic angle.
-pub fn score_spacing(spacing_deg: f64, alpha_deg: f64, cfg: &MatchConfig) -> (u32, f64, f64, f64) {
-    let tol = cfg.base_tolerance_deg + cfg.slip_fraction * spacing_deg.abs();
-    let sigma = tol / 2.0;
-    let mut best = (1u32, f64::NAN, tol, -1.0);
+impl MatchResult {
+    /// The comb evidence of a fault kind.
+    pub fn comb(&self, kind: FaultKind) -> Option<&CombEvidence> {
+        self.combs.iter().find(|c| c.fault == kind)
+    }
+
+    /// The score of a fault kind.
+    pub fn score_of(&self, kind: FaultKind) -> f64 {
+        self.scores
+            .iter()
+            .find(|s| s.fault == kind)
+            .map_or(0.0, |s| s.score)
+    }
+}
+
+/// The best multiple for one spacing against one hypothesis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SpacingScore {
+    /// Multiple of the characteristic angle.
+    pub multiple: u32,
+    /// The window of that multiple, degrees.
+    pub window_deg: [f64; 2],
+    /// Distance from the spacing to the window (0 inside), degrees.
+    pub distance_deg: f64,
+    /// Score in [0, 1]: `exp(−½ (distance / σ)²) / multiple`, σ = base tolerance / 2.
+    pub score: f64,
+}
+
+/// Scores one spacing against one hypothesis (before the missing-hit factors).
+pub fn score_spacing(spacing_deg: f64, h: &FaultAngle, cfg: &MatchConfig) -> SpacingScore {
+    let s = spacing_deg.abs();
+    let sigma = (cfg.base_tolerance_deg / 2.0).max(1e-9);
+    let mut best = SpacingScore {
+        multiple: 1,
+        window_deg: h.window_of(1),
+        distance_deg: f64::INFINITY,
+        score: -1.0,
+    };
     for k in 1..=cfg.max_multiple.max(1) {
-        let e = spacing_deg.abs() - f64::from(k) * alpha_deg;
-        let score = (-0.5 * (e / sigma).powi(2)).exp() / f64::from(k);
-        if score > best.3 {
-            best = (k, e, tol, score);
+        let w = h.window_of(k);
+        let d = (w[0] - s).max(s - w[1]).max(0.0);
+        let score = (-0.5 * (d / sigma).powi(2)).exp() / f64::from(k);
+        if score > best.score {
+            best = SpacingScore {
+                multiple: k,
+                window_deg: w,
+                distance_deg: d,
+                score,
+            };
         }
     }
     best
 }
 
-/// Matches groups against the characteristic angles. `covered` lists the angle intervals
-/// `[lo, hi]` (degrees) where a hit would have been seen; with an empty slice no intermediate
-/// hit counts as missing.
+/// Matches groups against the characteristic angles, with windows
+/// [`Hypotheses::symmetric`]. See [`match_hypotheses`].
 pub fn match_groups(
     groups: &[GroupExtent],
     angles: &CharacteristicAngles,
     covered: &[[f64; 2]],
     cfg: &MatchConfig,
 ) -> MatchResult {
+    match_hypotheses(groups, &Hypotheses::symmetric(angles, cfg), covered, cfg)
+}
+
+/// Matches groups against the hypotheses. `covered` lists the angle intervals `[lo, hi]`
+/// (degrees) where a hit would have been seen; with an empty slice no intermediate hit counts as
+/// missing.
+pub fn match_hypotheses(
+    groups: &[GroupExtent],
+    hyp: &Hypotheses,
+    covered: &[[f64; 2]],
+    cfg: &MatchConfig,
+) -> MatchResult {
     let is_covered = |a: f64| covered.iter().any(|c| a >= c[0] && a <= c[1]);
+    let seen_near = |at: f64, tol: f64| {
+        groups
+            .iter()
+            .any(|g| (g.centre_deg() - at).abs() <= tol + 0.5 * (g.last_deg - g.first_deg))
+    };
     let mut matches = Vec::new();
     let mut scores: Vec<FaultScore> = FaultKind::ALL
         .iter()
@@ -256,42 +493,53 @@ pub fn match_groups(
             } else {
                 (b, a)
             };
-            for (fi, (f, fs)) in FaultKind::ALL.iter().zip(scores.iter_mut()).enumerate() {
-                let alpha = angles.of(*f);
-                let (s, (k, e, tol, mut score)) = candidates
+            for (fi, (h, fs)) in hyp.faults.iter().zip(scores.iter_mut()).enumerate() {
+                let (s, best) = candidates
                     .iter()
-                    .map(|&s| (s, score_spacing(s, alpha, cfg)))
-                    .max_by(|x, y| x.1 .3.total_cmp(&y.1 .3))
+                    .map(|&s| (s, score_spacing(s, h, cfg)))
+                    .max_by(|x, y| x.1.score.total_cmp(&y.1.score))
                     .expect("at least one candidate");
+                let k = best.multiple;
+                let mut score = best.score;
                 // Hits the multiple predicts in between: covered, and no group there?
                 let step = (hi.centre_deg() - lo.centre_deg()) / f64::from(k);
+                let mut missing = 0;
                 for m in 1..k {
                     let at = lo.centre_deg() + f64::from(m) * step;
-                    let seen = groups.iter().any(|g| {
-                        (g.centre_deg() - at).abs() <= tol + 0.5 * (g.last_deg - g.first_deg)
-                    });
-                    if !seen && is_covered(at) {
+                    let tol = cfg.base_tolerance_deg + f64::from(m) * h.half_width_deg();
+                    if !seen_near(at, tol) && is_covered(at) {
                         score *= cfg.missing_hit_factor[fi];
+                        missing += 1;
                     }
                 }
-                fs.score += score;
-                if e.abs() <= tol {
-                    fs.pairs_within_tolerance += 1;
-                }
-                matches.push(SpacingMatch {
+                let m = SpacingMatch {
                     first: i,
                     second: j,
-                    fault: *f,
+                    fault: h.fault,
                     spacing_deg: s,
                     multiple: k,
-                    expected_deg: f64::from(k) * alpha,
-                    error_deg: e,
-                    tolerance_deg: tol,
+                    expected_deg: f64::from(k) * h.nominal_deg,
+                    error_deg: s - f64::from(k) * h.nominal_deg,
+                    window_deg: best.window_deg,
+                    distance_deg: best.distance_deg,
+                    tolerance_deg: cfg.base_tolerance_deg
+                        + 0.5 * (best.window_deg[1] - best.window_deg[0]),
                     score,
-                });
+                    missing_hits: missing,
+                };
+                fs.score += score;
+                if m.within_tolerance(cfg) {
+                    fs.pairs_within_tolerance += 1;
+                }
+                matches.push(m);
             }
         }
     }
+    let combs: Vec<CombEvidence> = hyp
+        .faults
+        .iter()
+        .map(|h| comb(groups, h, &matches, &is_covered, cfg))
+        .collect();
     scores.sort_by(|a, b| b.score.total_cmp(&a.score));
     let verdict = match groups.len() {
         0 => Verdict::None,
@@ -313,6 +561,123 @@ pub fn match_groups(
         verdict,
         scores,
         matches,
+        combs,
+        hypotheses: *hyp,
+    }
+}
+
+/// The largest comb of one fault: groups linked by pairs within tolerance, tooth indices from
+/// the pairs' multiples, then a least-squares fit of the spacing.
+fn comb(
+    groups: &[GroupExtent],
+    h: &FaultAngle,
+    matches: &[SpacingMatch],
+    is_covered: &dyn Fn(f64) -> bool,
+    cfg: &MatchConfig,
+) -> CombEvidence {
+    let edges: Vec<&SpacingMatch> = matches
+        .iter()
+        .filter(|m| m.fault == h.fault && m.within_tolerance(cfg))
+        .collect();
+    let n = groups.len();
+    let mut tooth: Vec<Option<i64>> = vec![None; n];
+    let mut best: (Vec<usize>, f64) = (Vec::new(), 0.0);
+    let mut best_teeth: Vec<Option<i64>> = vec![None; n];
+    let mut done = vec![false; n];
+    for start in 0..n {
+        if done[start] {
+            continue;
+        }
+        // Breadth-first over the pairs within tolerance; a group keeps the first index given.
+        tooth.iter_mut().for_each(|t| *t = None);
+        tooth[start] = Some(0);
+        let mut queue = vec![start];
+        let mut members = vec![start];
+        let mut weight = 0.0;
+        while let Some(i) = queue.pop() {
+            done[i] = true;
+            for e in &edges {
+                let other = if e.first == i {
+                    e.second
+                } else if e.second == i {
+                    e.first
+                } else {
+                    continue;
+                };
+                // Groups are by angle, so the later index is the higher tooth.
+                let dir = if groups[other].centre_deg() >= groups[i].centre_deg() {
+                    1
+                } else {
+                    -1
+                };
+                if tooth[other].is_none() {
+                    tooth[other] = Some(tooth[i].unwrap_or(0) + dir * i64::from(e.multiple));
+                    members.push(other);
+                    queue.push(other);
+                }
+            }
+        }
+        for e in &edges {
+            if members.contains(&e.first) && members.contains(&e.second) {
+                weight += e.score;
+            }
+        }
+        if members.len() > best.0.len() || (members.len() == best.0.len() && weight > best.1) {
+            best = (members, weight);
+            best_teeth = tooth.clone();
+        }
+    }
+    let mut members = best.0;
+    members.sort_by(|&a, &b| groups[a].centre_deg().total_cmp(&groups[b].centre_deg()));
+    let base = members.first().and_then(|&i| best_teeth[i]).unwrap_or(0);
+    let teeth: Vec<i64> = members
+        .iter()
+        .map(|&i| best_teeth[i].unwrap_or(0) - base)
+        .collect();
+    let pairs: Vec<[usize; 2]> = edges
+        .iter()
+        .filter(|e| members.contains(&e.first) && members.contains(&e.second))
+        .map(|e| [e.first, e.second])
+        .collect();
+    let (mut spacing, mut residual, mut missing) = (None, None, 0);
+    if members.len() >= 2 {
+        let xs: Vec<f64> = teeth.iter().map(|&t| t as f64).collect();
+        let ys: Vec<f64> = members.iter().map(|&i| groups[i].centre_deg()).collect();
+        let mx = xs.iter().sum::<f64>() / xs.len() as f64;
+        let my = ys.iter().sum::<f64>() / ys.len() as f64;
+        let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+        if sxx > 0.0 {
+            let a = xs
+                .iter()
+                .zip(&ys)
+                .map(|(x, y)| (x - mx) * (y - my))
+                .sum::<f64>()
+                / sxx;
+            let phi = my - a * mx;
+            let ss: f64 = xs
+                .iter()
+                .zip(&ys)
+                .map(|(x, y)| (y - phi - a * x).powi(2))
+                .sum();
+            spacing = Some(a);
+            residual = Some((ss / xs.len() as f64).sqrt());
+            let last = *teeth.last().unwrap_or(&0);
+            missing = (1..last)
+                .filter(|t| !teeth.contains(t) && is_covered(phi + a * *t as f64))
+                .count();
+        }
+    }
+    CombEvidence {
+        fault: h.fault,
+        unexplained_groups: n - members.len(),
+        groups: members,
+        teeth,
+        pairs,
+        spacing_deg: spacing,
+        nominal_deg: h.nominal_deg,
+        apparent_slip: spacing.map(|s| s / h.nominal_deg - 1.0),
+        residual_deg: residual,
+        missing_teeth: missing,
     }
 }
 
@@ -432,5 +797,126 @@ mod tests {
             match_groups(&pts(&[33.0]), &a, &[], &cfg).verdict,
             Verdict::Unidentified
         );
+    }
+
+    fn paper_hypotheses(cfg: &MatchConfig) -> Hypotheses {
+        Hypotheses::new(
+            &BearingGeometry::from_mm_deg(8, 4.0, 34.0, 0.0).unwrap(),
+            cfg,
+        )
+    }
+
+    #[test]
+    fn slip_windows_follow_the_cage_lag() {
+        // Cage lag lengthens outer-race spacings by 1/(1 − s) and shortens inner-race ones by
+        // (1 − FTF)/(1 − FTF + FTF s); the ball's window covers both.
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        let a = angles();
+        let ftf = BearingGeometry::from_mm_deg(8, 4.0, 34.0, 0.0)
+            .unwrap()
+            .orders()
+            .ftf;
+        let outer = h.of(FaultKind::OuterRace).window_deg;
+        assert!((outer[0] - a.outer_race).abs() < 1e-9);
+        assert!((outer[1] - a.outer_race / 0.97).abs() < 1e-9);
+        let inner = h.of(FaultKind::InnerRace).window_deg;
+        let shrink = (1.0 - ftf) / (1.0 - ftf + ftf * 0.03);
+        assert!((inner[0] - a.inner_race * shrink).abs() < 1e-9);
+        assert!((inner[1] - a.inner_race).abs() < 1e-9);
+        let ball = h.of(FaultKind::Ball).window_deg;
+        assert!((ball[0] - a.ball * shrink).abs() < 1e-9);
+        assert!((ball[1] - a.ball / 0.97).abs() < 1e-9);
+        // A window of k intervals is k times as wide: slip accumulates with the angle travelled.
+        let w3 = h.of(FaultKind::OuterRace).window_of(3);
+        assert!((w3[1] - w3[0] - 3.0 * (outer[1] - outer[0])).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_slipping_outer_race_scores_fully_and_a_long_inner_race_spacing_does_not() {
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        // 3 % slip on an outer-race spacing lies inside the window.
+        let r = match_hypotheses(&pts(&[0.0, 105.0]), &h, &[], &cfg);
+        assert_eq!(r.verdict, Verdict::OuterRace);
+        assert!((r.score_of(FaultKind::OuterRace) - 1.0).abs() < 1e-12);
+        // An inner-race spacing 3 % *longer* than nominal is not what slip does to it.
+        let long = match_hypotheses(&pts(&[0.0, 80.53 * 1.03]), &h, &[], &cfg);
+        let m = long
+            .matches
+            .iter()
+            .find(|m| m.fault == FaultKind::InnerRace)
+            .unwrap();
+        assert!(!m.within_tolerance(&cfg), "{m:?}");
+        assert_ne!(long.verdict, Verdict::InnerRace);
+    }
+
+    #[test]
+    fn an_uncertain_contact_angle_widens_the_window() {
+        // An angular-contact bearing at a nominal 40°; the hits come at the spacing of 30°.
+        let nominal = BearingGeometry::from_mm_deg(12, 8.1, 38.5, 40.0).unwrap();
+        let actual = BearingGeometry::from_mm_deg(12, 8.1, 38.5, 30.0).unwrap();
+        let s = actual.characteristic_angles_deg().outer_race;
+        let cfg = MatchConfig {
+            slip_fraction: 0.0,
+            ..MatchConfig::default()
+        };
+        let groups = pts(&[10.0, 10.0 + s, 10.0 + 2.0 * s]);
+        let known = Hypotheses::new(&nominal, &cfg);
+        let d_known = match_hypotheses(&groups, &known, &[], &cfg);
+        let loose_cfg = MatchConfig {
+            contact_angle_uncertainty_deg: 10.0,
+            ..cfg
+        };
+        let loose = Hypotheses::new(&nominal, &loose_cfg);
+        let d_loose = match_hypotheses(&groups, &loose, &[], &loose_cfg);
+        let w = loose.of(FaultKind::OuterRace).window_deg;
+        assert!(w[0] <= s && s <= w[1], "{w:?} {s}");
+        assert!(
+            d_loose.score_of(FaultKind::OuterRace) > 2.0 * d_known.score_of(FaultKind::OuterRace),
+            "{} {}",
+            d_loose.score_of(FaultKind::OuterRace),
+            d_known.score_of(FaultKind::OuterRace)
+        );
+        assert_eq!(d_loose.verdict, Verdict::OuterRace);
+    }
+
+    #[test]
+    fn the_comb_fits_every_group_and_leaves_a_stray_one_out() {
+        // Outer-race hits at 2 % slip on four teeth, one tooth missing (outside the load zone)
+        // and a spurious group at 150°.
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        let a = 102.0 * 1.02;
+        let groups = pts(&[5.0, 5.0 + a, 150.0, 5.0 + 3.0 * a, 5.0 + 4.0 * a]);
+        let r = match_hypotheses(&groups, &h, &[[0.0, 500.0]], &cfg);
+        assert_eq!(r.verdict, Verdict::OuterRace);
+        let c = r.comb(FaultKind::OuterRace).unwrap();
+        assert_eq!(c.groups, vec![0, 1, 3, 4]);
+        assert_eq!(c.teeth, vec![0, 1, 3, 4]);
+        assert_eq!(c.unexplained_groups, 1);
+        assert_eq!(c.missing_teeth, 1);
+        assert!((c.spacing_deg.unwrap() - a).abs() < 1e-9);
+        assert!((c.apparent_slip.unwrap() - 0.02).abs() < 1e-9);
+        assert!(c.residual_deg.unwrap() < 1e-9);
+        // Against a brute-force least-squares fit of noisy centres.
+        let noisy = pts(&[5.0, 5.3 + a, 4.8 + 2.0 * a, 5.4 + 3.0 * a]);
+        let r = match_hypotheses(&noisy, &h, &[], &cfg);
+        let c = r.comb(FaultKind::OuterRace).unwrap();
+        let ys = [5.0, 5.3 + a, 4.8 + 2.0 * a, 5.4 + 3.0 * a];
+        let mut best = (f64::INFINITY, 0.0);
+        for i in 0..20_000 {
+            let sp = a - 1.0 + i as f64 * 1e-4;
+            let phi = (0..4).map(|t| ys[t] - sp * t as f64).sum::<f64>() / 4.0;
+            let ss: f64 = (0..4).map(|t| (ys[t] - phi - sp * t as f64).powi(2)).sum();
+            if ss < best.0 {
+                best = (ss, sp);
+            }
+        }
+        assert!(
+            (c.spacing_deg.unwrap() - best.1).abs() < 2e-4,
+            "{c:?} {best:?}"
+        );
+        assert!((c.residual_deg.unwrap() - (best.0 / 4.0).sqrt()).abs() < 1e-3);
     }
 }

@@ -23,10 +23,12 @@ use serde::Serialize;
 
 use crate::bearing::{CharacteristicAngles, FaultKind, Orders};
 use crate::diagnose::{BandSource, Diagnosis, MotionSummary};
-use crate::matching::FaultScore;
+use crate::matching::CombEvidence;
+use crate::order::OrderEvidence;
+use crate::severity::{Severity, SpallSize};
 
 /// Version of the JSON schema.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The bearing geometry in user units.
 #[derive(Debug, Clone, Serialize)]
@@ -56,6 +58,29 @@ pub struct GroupJson {
     pub passes: u32,
     /// Angles of the peaks in the group, degrees.
     pub peak_angles_deg: Vec<f64>,
+    /// Confidence in [0, 1] (0.5 on the threshold; see `confidence`).
+    pub confidence: f64,
+    /// The significance part of the confidence.
+    pub significance: f64,
+    /// The recurrence part (passes, forward/reverse balance).
+    pub recurrence: f64,
+    /// Forward/reverse balance, where both directions cover the group.
+    pub direction_balance: Option<f64>,
+}
+
+/// A fault hypothesis with its score and its evidence.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScoreJson {
+    /// Fault kind.
+    pub fault: FaultKind,
+    /// Sum of the pair scores.
+    pub score: f64,
+    /// Pairs within tolerance.
+    pub pairs_within_tolerance: usize,
+    /// Window of expected spacings (one interval; slip and contact angle), degrees.
+    pub window_deg: [f64; 2],
+    /// The comb that explains the most groups.
+    pub comb: Option<CombEvidence>,
 }
 
 /// A spacing match in the JSON report.
@@ -73,8 +98,14 @@ pub struct MatchJson {
     pub expected_deg: f64,
     /// Spacing minus expected, degrees.
     pub error_deg: f64,
-    /// Tolerance, degrees.
+    /// Tolerance around the window's middle, degrees.
     pub tolerance_deg: f64,
+    /// Window of expected spacings at this multiple, degrees.
+    pub window_deg: [f64; 2],
+    /// Distance from the spacing to the window, degrees.
+    pub distance_deg: f64,
+    /// Covered intermediate hits missing.
+    pub missing_hits: u32,
     /// Pair score in [0, 1].
     pub score: f64,
 }
@@ -131,6 +162,8 @@ pub struct JsonReport {
     pub file: Option<String>,
     /// Verdict: outer_race, inner_race, ball, none or unidentified.
     pub fault: &'static str,
+    /// Confidence of the verdict in [0, 1] (0.5 on the decision threshold).
+    pub confidence: f64,
     /// Why, in one or two sentences.
     pub explanation: String,
     /// The bearing.
@@ -171,12 +204,16 @@ pub struct JsonReport {
     pub bands_tested: usize,
     /// Peak groups.
     pub peak_groups: Vec<GroupJson>,
-    /// Per-fault scores, best first.
-    pub scores: Vec<FaultScore>,
+    /// Per-fault scores with their evidence, best first.
+    pub scores: Vec<ScoreJson>,
     /// Every pair against every fault kind.
     pub matches: Vec<MatchJson>,
     /// The automatic band selection; null when the band was given.
     pub band_selection: Option<BandSelectionJson>,
+    /// Spall size and hit locations.
+    pub severity: Severity,
+    /// The envelope order spectrum's evidence (status `applied` or `not_applicable`).
+    pub order_spectrum: OrderEvidence,
     /// The histogram itself.
     pub histogram: HistogramJson,
 }
@@ -216,6 +253,7 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
         schema_version: SCHEMA_VERSION,
         file: file.map(str::to_string),
         fault: d.verdict.as_str(),
+        confidence: d.confidence,
         explanation: d.explanation.clone(),
         geometry: GeometryJson {
             balls: d.geometry.balls,
@@ -244,16 +282,33 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
             .peaks
             .groups
             .iter()
-            .map(|g| GroupJson {
+            .zip(0..)
+            .map(|(g, i): (_, usize)| (g, d.group_confidence.get(i)))
+            .map(|(g, c)| GroupJson {
                 angle_deg: g.angle_deg,
                 amplitude: g.amplitude,
                 width_deg: g.width_deg,
                 z: g.z,
                 passes: g.passes,
                 peak_angles_deg: g.peaks.iter().map(|p| p.angle_deg).collect(),
+                confidence: c.map_or(0.0, |c| c.confidence),
+                significance: c.map_or(0.0, |c| c.significance),
+                recurrence: c.map_or(0.0, |c| c.recurrence),
+                direction_balance: c.and_then(|c| c.direction_balance),
             })
             .collect(),
-        scores: d.matching.scores.clone(),
+        scores: d
+            .matching
+            .scores
+            .iter()
+            .map(|sc| ScoreJson {
+                fault: sc.fault,
+                score: sc.score,
+                pairs_within_tolerance: sc.pairs_within_tolerance,
+                window_deg: d.matching.hypotheses.of(sc.fault).window_deg,
+                comb: d.matching.comb(sc.fault).cloned(),
+            })
+            .collect(),
         matches: d
             .matching
             .matches
@@ -266,10 +321,15 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
                 expected_deg: m.expected_deg,
                 error_deg: m.error_deg,
                 tolerance_deg: m.tolerance_deg,
+                window_deg: m.window_deg,
+                distance_deg: m.distance_deg,
+                missing_hits: m.missing_hits,
                 score: m.score,
             })
             .collect(),
         band_selection: band_selection_json(d),
+        severity: d.severity.clone(),
+        order_spectrum: d.order_evidence.clone(),
         histogram: HistogramJson {
             origin_deg: d.histogram.origin_deg,
             bin_width_deg: d.histogram.bin_width_deg,
@@ -294,6 +354,112 @@ fn nice(kind: FaultKind) -> &'static str {
         FaultKind::OuterRace => "outer race",
         FaultKind::InnerRace => "inner race",
         FaultKind::Ball => "ball",
+    }
+}
+
+/// One fault's comb for the text report.
+fn comb_line(c: &CombEvidence) -> String {
+    match (c.spacing_deg, c.apparent_slip, c.residual_deg) {
+        (Some(sp), Some(slip), Some(res)) => {
+            let ids: Vec<String> = c.groups.iter().map(|g| g.to_string()).collect();
+            let count = |n: usize, one: &str, many: &str| match n {
+                0 => format!("no {one}"),
+                1 => format!("1 {one}"),
+                n => format!("{n} {many}"),
+            };
+            format!(
+                "comb of groups {} at {:.1}° (nominal {:.1}°, {:+.1} %), residual {:.1}°, {} missing, {} off the comb",
+                ids.join(", "),
+                sp,
+                c.nominal_deg,
+                100.0 * slip,
+                res,
+                count(c.missing_teeth, "covered tooth", "covered teeth"),
+                count(c.unexplained_groups, "group", "groups"),
+            )
+        }
+        _ => "no pair within tolerance".to_string(),
+    }
+}
+
+/// The order spectrum for the text report.
+fn order_line(ev: &OrderEvidence) -> String {
+    match ev {
+        OrderEvidence::NotApplicable {
+            longest_run_rev,
+            needed_rev,
+        } => format!(
+            "not applicable: the longest one-way run is {longest_run_rev:.2} rev, the spectrum needs {needed_rev:.0} rev"
+        ),
+        OrderEvidence::Applied {
+            segments,
+            resolution_order,
+            lines,
+            ..
+        } => {
+            let parts: Vec<String> = lines
+                .iter()
+                .map(|l| {
+                    format!(
+                        "{} {:.2} ({:.1}× floor, p {:.1e}{})",
+                        nice(l.fault),
+                        l.peak_order,
+                        l.peak_to_floor,
+                        l.p_value,
+                        if l.significant { ", significant" } else { "" }
+                    )
+                })
+                .collect();
+            format!(
+                "{segments} segments, resolution {resolution_order:.3} order; {}",
+                parts.join("; ")
+            )
+        }
+    }
+}
+
+/// Severity and location for the text report.
+fn severity_line(sv: &Severity) -> String {
+    let hits: Vec<String> = sv
+        .hit_angles_deg
+        .iter()
+        .take(12)
+        .map(|a| format!("{a:.1}"))
+        .collect();
+    let more = if sv.hit_angles_deg.len() > 12 {
+        format!(" … ({} in all)", sv.hit_angles_deg.len())
+    } else {
+        String::new()
+    };
+    let size = match (&sv.size, sv.fault) {
+        (
+            SpallSize::Estimated {
+                estimate,
+                groups_resolved,
+            },
+            Some(f),
+        ) => format!(
+            "{} spall about {:.2} mm of arc ({:.2}–{:.2} mm; {:.1}° wide seen from the centre), from entry to exit {:.1}° apart in {} group{}",
+            nice(f),
+            estimate.arc_mm,
+            estimate.arc_range_mm[0],
+            estimate.arc_range_mm[1],
+            estimate.angular_width_deg,
+            estimate.entry_exit_deg,
+            groups_resolved,
+            if *groups_resolved == 1 { "" } else { "s" }
+        ),
+        (SpallSize::Unresolved { arc_upper_bound_mm }, Some(f)) => format!(
+            "entry and exit not resolved: {} spall under about {:.2} mm of arc",
+            nice(f),
+            arc_upper_bound_mm
+        ),
+        _ => "no size without a fault type".to_string(),
+    };
+    if hits.is_empty() {
+        size
+    } else {
+        format!("{size}; hits at {}°{more}", hits.join(", "))
     }
 }
 
@@ -406,7 +572,7 @@ pub fn text(d: &Diagnosis, file: Option<&str>) -> String {
         let _ = writeln!(s, "peak groups:");
         let _ = writeln!(
             s,
-            "  #   centre °   width °   amplitude      z   passes   peaks °"
+            "  #   centre °   width °   amplitude      z   passes   conf.   peaks °"
         );
         for (i, g) in d.peaks.groups.iter().enumerate() {
             let peaks: Vec<String> = g
@@ -416,13 +582,14 @@ pub fn text(d: &Diagnosis, file: Option<&str>) -> String {
                 .collect();
             let _ = writeln!(
                 s,
-                "  {:<3} {:>8.1}  {:>8.1}  {:>10.3}  {:>5.1}  {:>7}   {}",
+                "  {:<3} {:>8.1}  {:>8.1}  {:>10.3}  {:>5.1}  {:>7}   {:>5.2}   {}",
                 i,
                 g.angle_deg,
                 g.width_deg,
                 g.amplitude,
                 g.z,
                 g.passes,
+                d.group_confidence.get(i).map_or(0.0, |c| c.confidence),
                 peaks.join(", ")
             );
         }
@@ -457,9 +624,17 @@ pub fn text(d: &Diagnosis, file: Option<&str>) -> String {
             .map(|x| format!("{} {:.2}", nice(x.fault), x.score))
             .collect();
         let _ = writeln!(s, "scores: {}", scores.join(", "));
+        for sc in &d.matching.scores {
+            if let Some(c) = d.matching.comb(sc.fault) {
+                let _ = writeln!(s, "  {:<11} {}", nice(sc.fault), comb_line(c));
+            }
+        }
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "verdict: {}", d.verdict);
+    let _ = writeln!(s, "order spectrum: {}", order_line(&d.order_evidence));
+    let _ = writeln!(s, "severity:       {}", severity_line(&d.severity));
+    let _ = writeln!(s);
+    let _ = writeln!(s, "verdict: {} (confidence {:.2})", d.verdict, d.confidence);
     let _ = writeln!(s, "  {}", d.explanation);
     s
 }

@@ -50,7 +50,7 @@ fn json_report_has_the_documented_schema() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is JSON");
     assert_eq!(v["fault"], "outer_race");
-    assert_eq!(v["schema_version"], 1);
+    assert_eq!(v["schema_version"], 2);
     let a = &v["characteristic_angles_deg"];
     assert!((a["outer_race"].as_f64().unwrap() - 102.0).abs() < 0.01);
     assert!((a["inner_race"].as_f64().unwrap() - 80.53).abs() < 0.01);
@@ -77,6 +77,33 @@ fn json_report_has_the_documented_schema() {
         assert!(!m[0][key].is_null(), "{key}");
     }
     assert!(v["explanation"].as_str().unwrap().contains("outer-race"));
+    // Schema 2: confidences, score evidence, severity and the order spectrum.
+    let c = v["confidence"].as_f64().unwrap();
+    assert!(c > 0.5 && c <= 1.0, "{c}");
+    for g in groups {
+        let gc = g["confidence"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&gc), "{g}");
+    }
+    let best = &v["scores"][0];
+    assert_eq!(best["fault"], "outer_race");
+    let comb = &best["comb"];
+    assert!(comb["groups"].as_array().unwrap().len() >= 2, "{comb}");
+    assert!(
+        (comb["spacing_deg"].as_f64().unwrap() - 102.0).abs() < 1.5,
+        "{comb}"
+    );
+    assert_eq!(best["window_deg"].as_array().unwrap().len(), 2);
+    let size = &v["severity"]["size"];
+    assert_eq!(size["status"], "estimated", "{size}");
+    // The paper's 0.05 rad spall on a 19 mm contact radius: about 0.95 mm of arc.
+    assert!(
+        (size["arc_mm"].as_f64().unwrap() - 0.95).abs() < 0.25,
+        "{size}"
+    );
+    assert!(v["severity"]["hit_angles_deg"].as_array().unwrap().len() >= 2);
+    // 144° strokes: far less than the revolutions an order spectrum needs.
+    assert_eq!(v["order_spectrum"]["status"], "not_applicable");
+    assert!(v["coverage_deg"].as_f64().unwrap() > 100.0);
     // No --band: the band was chosen automatically, around the 1.1 kHz resonance.
     assert_eq!(v["band_source"], "auto");
     let sel = &v["band_selection"];
