@@ -34,6 +34,11 @@
 //! - `none`: the confidence that nothing rises, `L(1 − z_max / z_thr)` with `z_max` the
 //!   largest z of any tested band (0.5 when the largest band touches the threshold).
 //!
+//! `z_thr` is the same reference for groups and for `none`: the largest band threshold. Bands
+//! have thresholds of their own (a pass-peak band of few terms needs a higher z), which
+//! [`PeakAnalysis`] does not keep; the largest is conservative for a group and lenient for
+//! `none`.
+//!
 //! ```
 //! use angle_diag::confidence::margin_confidence;
 //! assert_eq!(margin_confidence(0.0, 0.25), 0.5);
@@ -182,7 +187,8 @@ pub fn verdict(
 ) -> f64 {
     match m.verdict {
         Verdict::None => {
-            let thr = peaks.z_threshold.max(1e-9);
+            // The same reference threshold as for groups (see the module docs).
+            let thr = peaks.z_threshold_max.max(peaks.z_threshold).max(1e-9);
             let z_max = peaks
                 .z
                 .iter()

@@ -173,3 +173,73 @@ fn the_paper_s_mean_statistic_still_works_at_high_snr() {
     let d = diagnose(&out.recording, &dc).unwrap();
     assert_eq!(d.verdict, Verdict::OuterRace, "{}", d.explanation);
 }
+
+/// The envelope order spectrum on a long one-way recording (40 revolutions at ±50 % speed):
+/// each fault's line stands out at its order, and agrees with the histogram's verdict.
+#[test]
+fn order_spectrum_names_each_fault_on_long_one_way_rotation() {
+    use angle_diag::diagnose::BandChoice;
+    use angle_diag::order::OrderEvidence;
+    for fault in FaultKind::ALL {
+        let cfg = SynthConfig {
+            fault: Some(fault),
+            profile: MotionProfile::OneWay {
+                mean_rpm: 60.0,
+                variation: 0.5,
+                modulation_period_s: 3.0,
+                modulation: SpeedModulation::SmoothRandom,
+            },
+            duration_s: 40.0,
+            sample_rate_hz: 10_000.0,
+            resonance_hz: 2500.0,
+            snr: 6.0,
+            slip: 0.01,
+            seed: 21,
+            ..SynthConfig::default()
+        };
+        let out = generate(&cfg).unwrap();
+        let mut dc = DiagnoseConfig::new(cfg.geometry);
+        dc.band = BandChoice::Fixed {
+            lo_hz: 1800.0,
+            hi_hz: 3200.0,
+        };
+        let d = diagnose(&out.recording, &dc).unwrap();
+        let OrderEvidence::Applied { best, segments, .. } = &d.order_evidence else {
+            panic!("{fault}: {:?}", d.order_evidence);
+        };
+        assert!(*segments >= 7, "{segments}");
+        assert_eq!(*best, Some(fault), "{fault}: {:?}", d.order_evidence);
+        let line = d.order_evidence.line(fault).unwrap();
+        assert!(line.significant && line.peak_to_floor > 3.0, "{line:?}");
+        assert!(
+            d.explanation.contains("order spectrum"),
+            "{}",
+            d.explanation
+        );
+    }
+    // Healthy: no significant line.
+    let cfg = SynthConfig {
+        fault: None,
+        profile: MotionProfile::OneWay {
+            mean_rpm: 60.0,
+            variation: 0.5,
+            modulation_period_s: 3.0,
+            modulation: SpeedModulation::SmoothRandom,
+        },
+        duration_s: 40.0,
+        sample_rate_hz: 10_000.0,
+        resonance_hz: 2500.0,
+        seed: 22,
+        ..SynthConfig::default()
+    };
+    let d = diagnose(
+        &generate(&cfg).unwrap().recording,
+        &DiagnoseConfig::new(cfg.geometry),
+    )
+    .unwrap();
+    assert_eq!(d.verdict, Verdict::None, "{}", d.explanation);
+    assert!(d.confidence > 0.5, "{}", d.confidence);
+    if let angle_diag::order::OrderEvidence::Applied { best, .. } = &d.order_evidence {
+        assert_eq!(*best, None, "{:?}", d.order_evidence);
+    }
+}
