@@ -45,6 +45,7 @@ use crate::amplitude::{amplitude, AmplitudeKind};
 use crate::angle::{self, AngleConfig, Direction, Pass};
 use crate::band::{select_band, BandSearchConfig, BandSelection, RescoreStages};
 use crate::bearing::{BearingGeometry, CharacteristicAngles, Orders};
+use crate::companion::{self, Companion, CompanionConfig, CompanionSearch};
 use crate::confidence::{self, ConfidenceConfig, GroupConfidence};
 use crate::error::DiagnoseError;
 use crate::filter::butterworth_bandpass;
@@ -106,6 +107,9 @@ pub struct DiagnoseConfig {
     pub peaks: PeakConfig,
     /// Matching settings.
     pub matching: MatchConfig,
+    /// Targeted search for the companions of a lone group. Default:
+    /// [`CompanionConfig::default`] (on when exactly one group is found).
+    pub companion: CompanionConfig,
     /// Confidence settings.
     pub confidence: ConfidenceConfig,
     /// Envelope order spectrum settings (the second line of evidence on one-way rotation).
@@ -126,6 +130,7 @@ impl DiagnoseConfig {
             histogram: HistogramConfig::default(),
             peaks: PeakConfig::default(),
             matching: MatchConfig::default(),
+            companion: CompanionConfig::default(),
             confidence: ConfidenceConfig::default(),
             order: OrderConfig::default(),
         }
@@ -188,8 +193,10 @@ pub struct Diagnosis {
     pub histogram: AngleHistogram,
     /// Peaks and groups.
     pub peaks: PeakAnalysis,
-    /// Matching and scores.
+    /// Matching and scores. Group indices past `peaks.groups` are the companions, in order.
     pub matching: MatchResult,
+    /// Bands found by the targeted search around a lone group ([`crate::companion`]).
+    pub companions: Vec<Companion>,
     /// Confidence of every group, in the order of `peaks.groups`.
     pub group_confidence: Vec<GroupConfidence>,
     /// Confidence of the verdict in [0, 1] (see [`crate::confidence`]).
@@ -338,6 +345,7 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         histogram: hist,
         peaks,
         matching: ev.matching,
+        companions: ev.companions,
         group_confidence: ev.group_confidence,
         confidence: ev.confidence,
         order_evidence: ev.order_evidence,
@@ -392,6 +400,8 @@ pub fn push_moving(
 pub struct Assessment {
     /// Matching and scores.
     pub matching: MatchResult,
+    /// Companions of a lone group.
+    pub companions: Vec<Companion>,
     /// Confidence of every group.
     pub group_confidence: Vec<GroupConfidence>,
     /// Confidence of the verdict.
@@ -420,9 +430,44 @@ pub fn assess(
         .collect();
     let covered = peaks.covered_intervals(hist);
     let hyp = Hypotheses::new(&cfg.geometry, &cfg.matching);
+    let mut extents = extents;
+    let companions = match (cfg.companion.mode, peaks.groups.as_slice()) {
+        (CompanionSearch::LoneGroup, [g]) => {
+            let a = cfg.geometry.characteristic_angles_deg();
+            let merge = cfg
+                .peaks
+                .merge_deg
+                .min(a.outer_race.min(a.inner_race).min(a.ball) / 3.0);
+            companion::search(
+                hist,
+                peaks,
+                &hyp,
+                g.angle_deg,
+                merge,
+                cfg.matching.base_tolerance_deg,
+                cfg.matching.max_multiple,
+                &cfg.companion,
+            )
+        }
+        _ => Vec::new(),
+    };
+    extents.extend(companions.iter().map(|c| GroupExtent::point(c.angle_deg)));
     let matching = matching::match_hypotheses(&extents, &hyp, &covered, &cfg.matching);
     let group_confidence = confidence::groups(hist, peaks, &cfg.confidence);
-    let confidence = confidence::verdict(&matching, peaks, &group_confidence, &cfg.confidence);
+    // Companions count in the verdict's confidence by their margin over their own threshold.
+    let mut with_companions = group_confidence.clone();
+    with_companions.extend(companions.iter().map(|c| {
+        let significance =
+            confidence::margin_confidence(c.z / c.z_threshold - 1.0, cfg.confidence.margin_scale);
+        let recurrence = 1.0 - 0.5f64.powi(hist.passes[c.band] as i32 + 1);
+        GroupConfidence {
+            confidence: significance * recurrence,
+            significance,
+            recurrence,
+            direction_balance: None,
+        }
+    }));
+    let confidence = confidence::verdict(&matching, peaks, &with_companions, &cfg.confidence);
     let order_evidence = orders_acc.finish().evidence(&cfg.geometry.orders(), &hyp);
     let fault = matching.verdict.fault();
     let on_comb = fault
@@ -438,6 +483,7 @@ pub fn assess(
     );
     Assessment {
         matching,
+        companions,
         group_confidence,
         confidence,
         order_evidence,
@@ -539,6 +585,31 @@ fn explain(
     let m = &ev.matching;
     let groups = &peaks.groups;
     let orders = order_clause(&ev.order_evidence, m.verdict);
+    // Matching indices past the groups are the companions.
+    let angle_of = |i: usize| {
+        groups.get(i).map(|g| g.angle_deg).unwrap_or_else(|| {
+            ev.companions
+                .get(i - groups.len())
+                .map_or(f64::NAN, |c| c.angle_deg)
+        })
+    };
+    let counted = if ev.companions.is_empty() {
+        format!("{} peak groups", groups.len())
+    } else {
+        let at: Vec<String> = ev
+            .companions
+            .iter()
+            .map(|c| format!("{:.1}°", c.angle_deg))
+            .collect();
+        format!(
+            "{} peak group{} and {} companion{} at {} found by the targeted search",
+            groups.len(),
+            if groups.len() == 1 { "" } else { "s" },
+            ev.companions.len(),
+            if ev.companions.len() == 1 { "" } else { "s" },
+            at.join(", ")
+        )
+    };
     match m.verdict {
         Verdict::None => format!(
             "No band of the histogram rises significantly above the noise floor (threshold z = \
@@ -546,7 +617,7 @@ fn explain(
              (confidence {:.2}).{orders}",
             peaks.z_threshold, peaks.bands_tested, motion.coverage_deg, ev.confidence
         ),
-        Verdict::Unidentified if groups.len() == 1 => {
+        Verdict::Unidentified if groups.len() == 1 && ev.companions.is_empty() => {
             let largest = angles.outer_race.max(angles.inner_race);
             format!(
                 "One significant peak group at {:.1}° (confidence {:.2}) shows that a fault is \
@@ -559,10 +630,9 @@ fn explain(
             let best = m.scores[0];
             let second = m.scores[1];
             format!(
-                "{} peak groups are significant (a fault is present, confidence {:.2}), but \
-                 their spacings do not single out a fault type: the best hypothesis, {} (score \
-                 {:.2}), does not clearly beat {} (score {:.2}).{orders}",
-                groups.len(),
+                "{counted} show that a fault is present (confidence {:.2}), but their spacings \
+                 do not single out a fault type: the best hypothesis, {} (score {:.2}), does not \
+                 clearly beat {} (score {:.2}).{orders}",
                 ev.confidence,
                 spoken(best.fault),
                 best.score,
@@ -589,13 +659,12 @@ fn explain(
                 .map(|c| format!(" ({} groups on one comb)", c.groups.len()))
                 .unwrap_or_default();
             format!(
-                "{} peak groups; the spacing {:.1}° between the groups at {:.1}° and {:.1}° \
+                "{counted}; the spacing {:.1}° between the groups at {:.1}° and {:.1}° \
                  matches {}× the {} characteristic angle ({:.1}°, error {:+.1}°){comb}. Score \
                  {:.2} against {:.2} for the next hypothesis, confidence {:.2}.{orders}",
-                groups.len(),
                 best.spacing_deg,
-                groups[best.first].angle_deg,
-                groups[best.second].angle_deg,
+                angle_of(best.first),
+                angle_of(best.second),
                 best.multiple,
                 fault.as_str().replace('_', "-"),
                 angles.of(fault),

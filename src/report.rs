@@ -210,6 +210,9 @@ pub struct JsonReport {
     pub matches: Vec<MatchJson>,
     /// The automatic band selection; null when the band was given.
     pub band_selection: Option<BandSelectionJson>,
+    /// Bands found by the targeted search around a lone group; in `matches` and combs their
+    /// indices follow the peak groups'.
+    pub companions: Vec<crate::companion::Companion>,
     /// Spall size and hit locations.
     pub severity: Severity,
     /// The envelope order spectrum's evidence (status `applied` or `not_applicable`).
@@ -328,6 +331,7 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
             })
             .collect(),
         band_selection: band_selection_json(d),
+        companions: d.companions.clone(),
         severity: d.severity.clone(),
         order_spectrum: d.order_evidence.clone(),
         histogram: HistogramJson {
@@ -594,7 +598,19 @@ pub fn text(d: &Diagnosis, file: Option<&str>) -> String {
             );
         }
     }
-    if d.peaks.groups.len() >= 2 {
+    for (i, c) in d.companions.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  {:<3} {:>8.1}  companion: z {:.1} over the targeted threshold {:.1}, where the {} predicts a hit {}× away",
+            d.peaks.groups.len() + i,
+            c.angle_deg,
+            c.z,
+            c.z_threshold,
+            nice(c.fault),
+            c.multiple
+        );
+    }
+    if d.peaks.groups.len() + d.companions.len() >= 2 {
         let _ = writeln!(s);
         let _ = writeln!(s, "spacings (best multiple of each characteristic angle):");
         let _ = writeln!(
