@@ -494,3 +494,48 @@ fn synth_writes_a_recording_that_diagnose_reads() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["fault"], "outer_race");
 }
+
+#[test]
+fn contact_angle_uncertainty_widens_the_windows_and_is_checked() {
+    let window = |extra: &[&str]| -> [f64; 2] {
+        let o = diagnose(
+            "outer_race_paper.csv",
+            &[&["--band", "800:1400", "--json", "-"], extra].concat(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let s = v["scores"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["fault"] == "outer_race")
+            .unwrap()
+            .clone();
+        [
+            s["window_deg"][0].as_f64().unwrap(),
+            s["window_deg"][1].as_f64().unwrap(),
+        ]
+    };
+    let known = window(&[]);
+    let loose = window(&["--contact-angle-uncertainty", "20"]);
+    // ψ = 0 ± 20°: cos ψ down to 0.94 shortens the outer-race angle.
+    assert!(
+        loose[0] < known[0] - 0.3 && loose[1] >= known[1] - 1e-9,
+        "{known:?} {loose:?}"
+    );
+    let e = fails(&[
+        "diagnose",
+        data("outer_race_paper.csv").to_str().unwrap(),
+        "--bearing",
+        "paper",
+        "--time-col",
+        "time_s",
+        "--accel-col",
+        "accel_y_m_s2",
+        "--angle-col",
+        "shaft_angle_deg",
+        "--contact-angle-uncertainty",
+        "90",
+    ]);
+    assert!(e.contains("--contact-angle-uncertainty"), "{e}");
+}
