@@ -30,10 +30,13 @@
 //! - Breakpoints (times where f is discontinuous, such as speed-profile steps) are hit exactly:
 //!   a step never crosses one, so the next step starts with a fresh Jacobian.
 //! - Events: a problem may expose switching functions g(t, y) whose sign says which contact
-//!   set is active. A step whose end state has a different sign pattern from its start is
-//!   rejected and retried with a step that ends just past the (linearly interpolated)
-//!   crossing, until the crossing step is shorter than [`Rodas4Options::event_step_s`]. The
-//!   Jacobian therefore always matches the active set except inside such a tiny step.
+//!   set is active. When a step that passed the error test ends with another sign pattern than
+//!   it started with, the first change is located by bisection on the step's dense output (to
+//!   a quarter of [`Rodas4Options::event_step_s`]); the step is rejected and retried to end
+//!   just past that change. A step whose pattern changes only within its last `event_step_s`
+//!   is accepted, so the Jacobian (taken at the start of the step) matches the active set
+//!   everywhere but in that sliver. After such an event step the solver resumes with the step
+//!   size that first met the event rather than growing back from the short step.
 //!
 //! # Why hand-written
 //!
@@ -324,6 +327,9 @@ pub struct Rodas4 {
     q2: Vec<f64>,
     g0: Vec<f64>,
     g1: Vec<f64>,
+    /// Switching functions and state at a trial time inside a step (event location).
+    gtmp: Vec<f64>,
+    ydense: Vec<f64>,
     rhsb: Vec<f64>,
     linear: StageSolver,
     /// Step size to try next, carried between calls, s.
@@ -387,6 +393,8 @@ impl Rodas4 {
             q2: v(),
             g0: Vec::new(),
             g1: Vec::new(),
+            gtmp: Vec::new(),
+            ydense: v(),
             rhsb: vec![0.0; n],
             linear: StageSolver::new(n, None),
             next_step_s: opts.initial_step_s,
@@ -451,6 +459,7 @@ impl Rodas4 {
         let ne = problem.event_count();
         self.g0.resize(ne, 0.0);
         self.g1.resize(ne, 0.0);
+        self.gtmp.resize(ne, 0.0);
 
         let mut t = t0;
         let mut h = if self.next_step_s > 0.0 {
@@ -465,6 +474,8 @@ impl Rodas4 {
         // Gustafsson's predictive controller (Hairer & Wanner IV.8, rodas.f PRED): the last
         // accepted step and its error.
         let mut last_accepted: Option<(f64, f64)> = None;
+        // The step size that first met the event being located, to resume with after it.
+        let mut pre_event_step: Option<f64> = None;
 
         while t < t_end {
             while next_stop < stops.len() && stops[next_stop] <= t {
@@ -549,28 +560,46 @@ impl Rodas4 {
                 continue;
             }
             // Event check: does the end state have another active set than the start?
+            let mut event_step = false;
             if ne > 0 {
                 problem.events(t + h, &self.y1, &mut self.g1);
-                if h > self.opts.event_step_s {
-                    let mut theta = f64::INFINITY;
-                    for k in 0..ne {
-                        let (a, b) = (self.g0[k], self.g1[k]);
-                        if (a > 0.0) != (b > 0.0) {
-                            let th = if a != b { a / (a - b) } else { 0.0 };
-                            theta = theta.min(th.clamp(0.0, 1.0));
+                if h <= self.opts.event_step_s && !same_pattern(&self.g0, &self.g1) {
+                    event_step = true;
+                } else if !same_pattern(&self.g0, &self.g1) {
+                    // Where does the active set change? The step passed the error test, so its
+                    // dense output is accurate up to the first change (the Jacobian matched the
+                    // set until then): find the first change on it by bisection.
+                    let eps = self.opts.event_step_s;
+                    let (t_end, last) = (t + h, t + h - eps);
+                    if self.pattern_at(problem, t, h, last, y) {
+                        // The set changes only in the last event_step_s of the step: accept it,
+                        // the Jacobian matched the active set everywhere else.
+                        event_step = true;
+                    } else {
+                        // Bracket [a, b]: the set at a is the start's, at b it is not.
+                        let (mut a, mut b) = (t, last);
+                        while b - a > 0.25 * eps {
+                            let m = 0.5 * (a + b);
+                            if self.pattern_at(problem, t, h, m, y) {
+                                a = m;
+                            } else {
+                                b = m;
+                            }
                         }
-                    }
-                    if theta.is_finite() {
                         stats.event_rejected += 1;
-                        // End just past the crossing, so the next step starts in the new set.
-                        let target = theta * h + 0.5 * self.opts.event_step_s;
-                        h = target.min(0.5 * h).max(0.5 * self.opts.event_step_s);
+                        if pre_event_step.is_none() {
+                            pre_event_step = Some(h);
+                        }
+                        // End just past the change, so the step is accepted as an event step
+                        // and the next one starts in the new set.
+                        h = (b - t + 0.5 * eps).min(t_end - t - 0.5 * eps);
                         continue;
                     }
                 }
             }
             // Accept.
             stats.steps += 1;
+            let pre_event = pre_event_step.take();
             let t1 = if hit_stop { stop } else { t + h };
             {
                 let seg = StepSegment {
@@ -599,7 +628,20 @@ impl Rodas4 {
                 factor = factor.min(1.0);
             }
             fac_prev_rejected = false;
-            if !hit_stop {
+            if event_step {
+                // The step was cut short to end at an event: its error says nothing about the
+                // step the solution allows. Resume with the step that met the event, and
+                // restart the predictive controller.
+                let resume = pre_event.unwrap_or(h);
+                last_accepted = None;
+                h = resume.max(h).min(self.opts.max_step_s);
+                if hit_stop {
+                    h = (h * 0.5)
+                        .max(self.next_step_s * 0.5)
+                        .min(self.opts.max_step_s);
+                }
+                self.next_step_s = h;
+            } else if !hit_stop {
                 h = (h * factor).min(self.opts.max_step_s);
                 self.next_step_s = h;
             } else {
@@ -610,6 +652,26 @@ impl Rodas4 {
         }
         self.next_step_s = h;
         Ok(stats)
+    }
+
+    /// Whether the active set (the sign pattern of the switching functions) at time `tm` inside
+    /// the step attempt [t, t + h] from `y0`, read from that attempt's dense output, is the
+    /// step start's.
+    fn pattern_at<P: OdeProblem + ?Sized>(
+        &mut self,
+        problem: &P,
+        t: f64,
+        h: f64,
+        tm: f64,
+        y0: &[f64],
+    ) -> bool {
+        let s = (tm - t) / h;
+        for i in 0..self.n {
+            self.ydense[i] =
+                (1.0 - s) * y0[i] + s * (self.y1[i] + (1.0 - s) * (self.q1[i] + s * self.q2[i]));
+        }
+        problem.events(tm, &self.ydense, &mut self.gtmp);
+        same_pattern(&self.g0, &self.gtmp)
     }
 
     /// Computes the six stages into `self.u`, the new state into `self.y1` and the dense
@@ -686,6 +748,11 @@ impl Rodas4 {
         }
         true
     }
+}
+
+/// Whether two vectors of switching functions have the same sign pattern (active set).
+fn same_pattern(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (*x > 0.0) == (*y > 0.0))
 }
 
 /// The largest float below `x` (x finite).
@@ -922,13 +989,15 @@ mod tests {
         assert!(y[0].abs() < 1e-12, "{}", y[0]);
         // y = 0.5 on the way up (t = 0.5) and on the way down (t = 1.5).
         assert_eq!(crossings.len(), 2, "{crossings:?}");
+        // Each crossing lies in the last event_step_s (1e-9 s) of the step that crosses it, so
+        // the step's Jacobian matched the active set everywhere else.
         for ((a, b), tc) in crossings.into_iter().zip([0.5, 1.5]) {
-            assert!(
-                b - a <= 1e-9 && a <= tc + 1e-12 && b >= tc - 1e-12,
-                "{a} {b}"
-            );
+            assert!(a <= tc && b >= tc - 1e-12 && b - tc <= 1e-9, "{a} {b}");
         }
-        assert!(st.event_rejected >= 1);
+        // Located on the dense output: one rejection per event, and the steps around an event
+        // are not cut down to the event step.
+        assert!(st.event_rejected >= 1 && st.event_rejected <= 4, "{st:?}");
+        assert!(st.steps < 60, "{st:?}");
     }
 
     #[test]

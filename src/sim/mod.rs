@@ -351,8 +351,11 @@ pub fn simulate(
         for (k, w) in model.window_events().iter().enumerate() {
             let (a, b) = (seg.g0[n_contact_events + k], seg.g1[n_contact_events + k]);
             if (a > 0.0) != (b > 0.0) {
-                let th = if a != b { a / (a - b) } else { 0.0 };
-                let t = seg.t0 + th.clamp(0.0, 1.0) * (seg.t1 - seg.t0);
+                // The integrator ends a step within event_step_s after a change of the active
+                // set (or takes a step no longer than that), so the crossing lies in
+                // [max(t0, t1 − event_step_s), t1]: take the middle.
+                let lo = seg.t0.max(seg.t1 - params.event_step_s);
+                let t = 0.5 * (lo + seg.t1);
                 seg.interpolate(t, &mut scratch);
                 let (theta, _) = model.shaft_motion(t, &scratch);
                 let edge = if b > 0.0 { Edge::Entry } else { Edge::Exit };

@@ -38,7 +38,9 @@
 //!
 //! Per ball: the two contact deflections δ_i, δ_o (spall included), then one window function per
 //! fault and contact it can meet (see [`crate::sim::faults`]). Their sign pattern is the active
-//! set; the integrator never takes a long step across a change of it.
+//! set; the integrator never takes a long step across a change of it. The clamp P ≥ 0 of a
+//! separating, damped contact is not an event: it is continuous in the force, and tracking it
+//! (tried) doubled the rejected steps at 600 RPM.
 //!
 //! ```
 //! use angle_diag::sim::{model::BearingModel, params::SimParams, profile::SpeedProfile};
@@ -462,7 +464,13 @@ impl BearingModel {
     /// derivatives are zero for step edges. Several spalls: the deepest applies.
     fn depth_at(&self, j: usize, race: Race, q: &[f64], shaft_unit: [f64; 2]) -> DepthInfo {
         let mut info = DepthInfo::default();
-        if self.faults.is_empty() {
+        // Most contacts meet no spall at all: skip the geometry for them.
+        let applies = |f: &PreparedFault| match (f.site, race) {
+            (FaultSite::OuterRace, Race::Outer) | (FaultSite::InnerRace, Race::Inner) => true,
+            (FaultSite::Ball, _) => f.ball == j,
+            _ => false,
+        };
+        if !self.faults.iter().any(applies) {
             return info;
         }
         let b = ball_index(j);
