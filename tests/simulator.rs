@@ -8,7 +8,9 @@ use angle_diag::sim::integrator::{Rodas4, Rodas4Options};
 use angle_diag::sim::model::{ball_index, BearingModel, TC};
 use angle_diag::sim::params::{Fault, FaultSite, SimParams};
 use angle_diag::sim::profile::SpeedProfile;
-use angle_diag::sim::{simulate, Edge, Impact, SimError};
+use std::ops::ControlFlow;
+
+use angle_diag::sim::{simulate, simulate_into, Edge, Impact, Sample, SimError, SimSink};
 
 fn faulty(site: FaultSite) -> SimParams {
     let mut p = SimParams::default();
@@ -242,6 +244,21 @@ fn noise_is_seeded_and_output_is_finite() {
     assert_eq!(a.channels.pot_v.len(), 100);
     assert!(a.recording.accel.iter().all(|v| v.is_finite()));
     assert!((a.recording.time_s[1] - 5e-5).abs() < 1e-15);
+    // The potentiometer: offset + gain × angle plus its own noise (1e-3 V rms by default);
+    // the rms of 100 draws is within 30 % (over 4 standard errors) of it.
+    let p = SimParams::default();
+    let resid: Vec<f64> = (0..a.recording.len())
+        .map(|k| {
+            a.channels.pot_v[k]
+                - p.pot_offset_v
+                - p.pot_gain_v_per_deg * a.recording.shaft_angle_deg[k]
+        })
+        .collect();
+    let rms = (resid.iter().map(|r| r * r).sum::<f64>() / resid.len() as f64).sqrt();
+    assert!(
+        (rms - p.pot_noise_rms_v).abs() < 0.3 * p.pot_noise_rms_v,
+        "pot noise rms {rms}"
+    );
 }
 
 #[test]
@@ -356,6 +373,66 @@ fn cli_simulate_writes_recording_and_impacts() {
     assert_eq!(run.status.code(), Some(2));
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(err.contains("line 3") && err.contains("oops"), "{err}");
+
+    // Profiles read from time–angle and time–speed files; the duration is the file's last time.
+    let sim = |profile: &std::path::Path, out: &str, extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_angle-diag"))
+            .arg("simulate")
+            .arg("--profile")
+            .arg(profile)
+            .args(["--sample-rate", "10000"])
+            .args(extra)
+            .arg("--out")
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap()
+    };
+    let angle = dir.path().join("angle.csv");
+    std::fs::write(&angle, "time_s,angle_deg\n0,0\n0.01,36\n").unwrap();
+    let run = sim(&angle, "a.csv", &[]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("a.csv")).unwrap();
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // 100 samples, the last at 9.9 ms: 36° × 0.99.
+    assert_eq!(text.lines().count(), 101);
+    assert!((last[2] - 35.64).abs() < 1e-6, "{last:?}");
+    let speed = dir.path().join("speed.csv");
+    std::fs::write(&speed, "time_s,speed_rpm\n0,600\n0.005,600\n").unwrap();
+    let run = sim(&speed, "s.csv", &["--drive", "torque"]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(String::from_utf8_lossy(&run.stdout).contains("50 samples"));
+
+    // An error once the outputs are open (the noise level is checked by the model) leaves
+    // neither the outputs nor their temporary files behind.
+    let run = sim(&speed, "low.csv", &["--noise-rms=-1"]);
+    assert_eq!(run.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("noise_rms_m_s2") && err.contains("-1"),
+        "{err}"
+    );
+    for f in [
+        "low.csv",
+        "low.csv.tmp",
+        "low.impacts.csv",
+        "low.impacts.csv.tmp",
+    ] {
+        assert!(!dir.path().join(f).exists(), "{f} left behind");
+    }
 }
 
 /// The arrowhead Schur solve (fast path) against the dense LU of the full 62 × 62 stage
@@ -500,15 +577,32 @@ fn torque_drive_speed_emerges() {
 /// their hits fall at different places in the load zone (paper Figs. 18 and 19).
 #[test]
 fn paper_scenario_through_diagnose() {
+    through_diagnose(false);
+}
+
+/// [`paper_scenario_through_diagnose`] with seeded Gaussian measurement noise on the
+/// acceleration, 1/20 of each fault's largest impact at 1 RPM (outer race about 5.2 m/s²,
+/// inner race 3.2 m/s², ball 0.56 m/s², measured noise-free at 20 kHz), and the
+/// potentiometer's own noise: the same verdicts, spacings and amplitude pattern.
+#[test]
+fn paper_scenario_through_diagnose_with_measurement_noise() {
+    through_diagnose(true);
+}
+
+fn through_diagnose(noisy: bool) {
     use angle_diag::diagnose::{diagnose, BandChoice, DiagnoseConfig};
     use angle_diag::matching::Verdict;
-    for (site, verdict, alpha) in [
-        (FaultSite::OuterRace, Verdict::OuterRace, 102.0),
-        (FaultSite::InnerRace, Verdict::InnerRace, 80.53),
-        (FaultSite::Ball, Verdict::Ball, 42.95),
+    for (site, verdict, alpha, noise_rms_m_s2) in [
+        (FaultSite::OuterRace, Verdict::OuterRace, 102.0, 0.25),
+        (FaultSite::InnerRace, Verdict::InnerRace, 80.53, 0.15),
+        (FaultSite::Ball, Verdict::Ball, 42.95, 0.03),
     ] {
         let mut p = faulty(site);
         p.sample_rate_hz = 20_000.0;
+        if noisy {
+            p.noise_rms_m_s2 = noise_rms_m_s2;
+            p.seed = 11;
+        }
         let out = simulate(&p, &SpeedProfile::paper(), 58.0, |_| {}).unwrap();
         let mut cfg = DiagnoseConfig::new(p.geometry().unwrap());
         cfg.band = BandChoice::Fixed {
@@ -538,4 +632,69 @@ fn paper_scenario_through_diagnose() {
             _ => assert!(spread > 0.2, "{site:?} groups should differ: {amps:?}"),
         }
     }
+}
+
+/// A sink that keeps what it gets and breaks after `limit` samples.
+struct Keep {
+    samples: Vec<Sample>,
+    impacts: Vec<Impact>,
+    limit: usize,
+}
+
+impl SimSink for Keep {
+    fn sample(&mut self, s: &Sample) -> ControlFlow<()> {
+        self.samples.push(*s);
+        if self.samples.len() >= self.limit {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+    fn impact(&mut self, i: &Impact) -> ControlFlow<()> {
+        self.impacts.push(*i);
+        ControlFlow::Continue(())
+    }
+}
+
+/// The streaming API hands out, in time order, exactly what `simulate` collects (samples with
+/// every channel, and the spall crossings), and a sink that breaks stops the run at once with
+/// `SimError::Stopped`.
+#[test]
+fn streaming_sink_gets_the_collected_output_and_can_stop_the_run() {
+    let p = SimParams {
+        sample_rate_hz: 20_000.0,
+        noise_rms_m_s2: 0.1,
+        ..faulty(FaultSite::OuterRace)
+    };
+    let profile = SpeedProfile::Constant { speed_rpm: 600.0 };
+    let whole = simulate(&p, &profile, 0.03, |_| {}).unwrap();
+    let mut keep = Keep {
+        samples: Vec::new(),
+        impacts: Vec::new(),
+        limit: usize::MAX,
+    };
+    let summary = simulate_into(&p, &profile, 0.03, &mut keep, |_| {}).unwrap();
+    assert_eq!(summary.samples, 600);
+    assert_eq!(summary.stats, whole.stats);
+    assert_eq!(keep.impacts, whole.impacts);
+    assert!(keep.impacts.len() >= 2, "{:?}", keep.impacts);
+    assert!(keep.impacts.windows(2).all(|w| w[0].time_s <= w[1].time_s));
+    for (k, s) in keep.samples.iter().enumerate() {
+        assert_eq!(s.time_s, whole.recording.time_s[k]);
+        assert_eq!(s.accel_y_m_s2, whole.recording.accel[k]);
+        assert_eq!(s.shaft_angle_deg, whole.recording.shaft_angle_deg[k]);
+        assert_eq!(s.pot_v, whole.channels.pot_v[k]);
+        assert_eq!(s.bearing_force_n[1], whole.channels.bearing_force_y_n[k]);
+    }
+    let mut stop = Keep {
+        samples: Vec::new(),
+        impacts: Vec::new(),
+        limit: 10,
+    };
+    let e = simulate_into(&p, &profile, 0.03, &mut stop, |_| {}).unwrap_err();
+    assert!(
+        matches!(e, SimError::Stopped { time_s } if time_s < 0.001),
+        "{e}"
+    );
+    assert_eq!(stop.samples.len(), 10);
 }

@@ -15,6 +15,7 @@
 
 use std::fs::File;
 use std::io::{BufWriter, IsTerminal, Write};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -22,7 +23,7 @@ use anyhow::{bail, Context, Result};
 
 use angle_diag::sim::params::{Drive, Fault, FaultSite, SimParams};
 use angle_diag::sim::profile::{SpeedProfile, RPM};
-use angle_diag::sim::{simulate, SimOutput};
+use angle_diag::sim::{simulate_into, Impact, Sample, SimSink};
 
 /// Flags of `angle-diag simulate`.
 #[derive(clap::Args, Debug, Clone)]
@@ -255,30 +256,62 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let terminal = std::io::stderr().is_terminal();
     let started = Instant::now();
     let mut last_shown = -1i64;
-    let out = simulate(&params, &profile, duration, |fraction| {
-        if terminal {
-            let pct = (fraction * 100.0).floor() as i64;
-            if pct != last_shown {
-                last_shown = pct;
-                eprint!("\rsimulating {duration} s: {pct:3}%");
+    let impacts_path = impacts_path(&args.out);
+    // Both files stream into temporary files beside their targets; the guards delete them
+    // unless the run finishes and they are renamed into place.
+    let mut recording = TempOutput::create(&args.out)?;
+    let mut impacts = TempOutput::create(&impacts_path)?;
+    let mut sink = CsvSink {
+        recording: &mut recording.writer,
+        impacts: &mut impacts.writer,
+        all_channels: args.all_channels,
+        failure: None,
+    };
+    let outcome = match sink.headers() {
+        Ok(()) => simulate_into(&params, &profile, duration, &mut sink, |fraction| {
+            if terminal {
+                let pct = (fraction * 100.0).floor() as i64;
+                if pct != last_shown {
+                    last_shown = pct;
+                    eprint!("\rsimulating {duration} s: {pct:3}%");
+                }
             }
+        })
+        .map_err(Some),
+        Err(e) => {
+            sink.failure = Some((true, e));
+            Err(None)
         }
-    })
-    .context("simulation failed")?;
+    };
     if terminal {
         eprintln!();
     }
+    let summary = match (outcome, sink.failure.take()) {
+        (Ok(s), _) => s,
+        // The sink stopped the run because a write failed: report the write error.
+        (Err(_), Some((on_recording, e))) => {
+            let tmp = if on_recording {
+                &recording.tmp
+            } else {
+                &impacts.tmp
+            };
+            return Err(e).with_context(|| format!("{}: write failed", tmp.display()));
+        }
+        (Err(e), None) => {
+            let e = e.expect("a failed header write is recorded as a failure");
+            return Err(anyhow::Error::new(e)).context("simulation failed");
+        }
+    };
     let wall = started.elapsed().as_secs_f64();
-    write_atomically(&args.out, |w| write_recording(w, &out, args.all_channels))?;
-    let impacts_path = impacts_path(&args.out);
-    write_atomically(&impacts_path, |w| write_impacts(w, &out))?;
-    let s = out.stats;
+    recording.commit()?;
+    impacts.commit()?;
+    let s = summary.stats;
     println!(
         "simulated {duration} s ({} samples at {} Hz, {} spall crossings) in {wall:.2} s: \
          {} steps, {} rejected, {} event rejections, {} rhs, {} jacobians; wrote {} and {}",
-        out.recording.len(),
+        summary.samples,
         params.sample_rate_hz,
-        out.impacts.len(),
+        summary.impacts,
         s.steps,
         s.rejected,
         s.event_rejected,
@@ -299,68 +332,107 @@ fn impacts_path(out: &Path) -> PathBuf {
     out.with_file_name(format!("{stem}.impacts.csv"))
 }
 
-fn write_atomically(
-    path: &Path,
-    body: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let file = File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
-    let mut w = BufWriter::with_capacity(1 << 20, file);
-    body(&mut w)
-        .and_then(|_| w.flush())
-        .with_context(|| format!("{}: write failed", tmp.display()))?;
-    drop(w);
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
-    Ok(())
+/// An output file written to `<path>.tmp` and renamed to `path` by [`TempOutput::commit`];
+/// dropped without a commit, it removes the temporary file, so an error leaves nothing behind.
+struct TempOutput {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: BufWriter<File>,
+    committed: bool,
 }
 
-fn write_recording(w: &mut dyn Write, out: &SimOutput, all: bool) -> std::io::Result<()> {
-    let r = &out.recording;
-    let c = &out.channels;
-    w.write_all(b"time_s,accel_y_m_s2,shaft_angle_deg,pot_v")?;
-    if all {
-        w.write_all(
-            b",accel_x_m_s2,bearing_force_x_n,bearing_force_y_n,ground_force_x_n,\
-              ground_force_y_n,shaft_speed_rad_s,cage_angle_deg",
-        )?;
+impl TempOutput {
+    fn create(path: &Path) -> Result<Self> {
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let tmp = PathBuf::from(tmp);
+        let file =
+            File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            tmp,
+            writer: BufWriter::with_capacity(1 << 20, file),
+            committed: false,
+        })
     }
-    w.write_all(b"\n")?;
-    for k in 0..r.len() {
+
+    fn commit(&mut self) -> Result<()> {
+        self.writer
+            .flush()
+            .with_context(|| format!("{}: write failed", self.tmp.display()))?;
+        std::fs::rename(&self.tmp, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.tmp.display(),
+                self.path.display()
+            )
+        })?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for TempOutput {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Writes the samples and crossings as CSV rows while the simulator produces them. A failed
+/// write is kept in `failure` (true: the recording, false: the impact list) and stops the run.
+struct CsvSink<'a> {
+    recording: &'a mut BufWriter<File>,
+    impacts: &'a mut BufWriter<File>,
+    all_channels: bool,
+    failure: Option<(bool, std::io::Error)>,
+}
+
+impl CsvSink<'_> {
+    fn headers(&mut self) -> std::io::Result<()> {
+        self.recording
+            .write_all(b"time_s,accel_y_m_s2,shaft_angle_deg,pot_v")?;
+        if self.all_channels {
+            self.recording.write_all(
+                b",accel_x_m_s2,bearing_force_x_n,bearing_force_y_n,ground_force_x_n,\
+                  ground_force_y_n,shaft_speed_rad_s,cage_angle_deg",
+            )?;
+        }
+        self.recording.write_all(b"\n")?;
+        self.impacts
+            .write_all(b"time_s,shaft_angle_deg,ball,race,site,fault,edge,load_n\n")
+    }
+
+    fn write_sample(&mut self, s: &Sample) -> std::io::Result<()> {
+        let w = &mut self.recording;
         // Accelerations and forces in exponent notation: `{}` would spell out tiny values with
         // all their leading zeros.
         write!(
             w,
             "{},{:e},{},{}",
-            r.time_s[k], r.accel[k], r.shaft_angle_deg[k], c.pot_v[k]
+            s.time_s, s.accel_y_m_s2, s.shaft_angle_deg, s.pot_v
         )?;
-        if all {
+        if self.all_channels {
             write!(
                 w,
                 ",{:e},{:e},{:e},{:e},{:e},{},{}",
-                c.pedestal_accel_x_m_s2[k],
-                c.bearing_force_x_n[k],
-                c.bearing_force_y_n[k],
-                c.ground_force_x_n[k],
-                c.ground_force_y_n[k],
-                c.shaft_speed_rad_s[k],
-                c.cage_angle_deg[k]
+                s.accel_x_m_s2,
+                s.bearing_force_n[0],
+                s.bearing_force_n[1],
+                s.ground_force_n[0],
+                s.ground_force_n[1],
+                s.shaft_speed_rad_s,
+                s.cage_angle_deg
             )?;
         }
-        w.write_all(b"\n")?;
+        w.write_all(b"\n")
     }
-    Ok(())
-}
 
-fn write_impacts(w: &mut dyn Write, out: &SimOutput) -> std::io::Result<()> {
-    w.write_all(b"time_s,shaft_angle_deg,ball,race,site,fault,edge,load_n\n")?;
-    for i in &out.impacts {
+    fn write_impact(&mut self, i: &Impact) -> std::io::Result<()> {
         let site = angle_diag::bearing::FaultKind::from(i.site);
-        let edge = i.edge.as_str();
         writeln!(
-            w,
+            self.impacts,
             "{},{},{},{},{},{},{},{}",
             i.time_s,
             i.shaft_angle_deg,
@@ -368,11 +440,32 @@ fn write_impacts(w: &mut dyn Write, out: &SimOutput) -> std::io::Result<()> {
             i.race.as_str(),
             site,
             i.fault,
-            edge,
+            i.edge.as_str(),
             i.load_n
-        )?;
+        )
     }
-    Ok(())
+}
+
+impl SimSink for CsvSink<'_> {
+    fn sample(&mut self, s: &Sample) -> ControlFlow<()> {
+        match self.write_sample(s) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.failure = Some((true, e));
+                ControlFlow::Break(())
+            }
+        }
+    }
+
+    fn impact(&mut self, i: &Impact) -> ControlFlow<()> {
+        match self.write_impact(i) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                self.failure = Some((false, e));
+                ControlFlow::Break(())
+            }
+        }
+    }
 }
 
 #[cfg(test)]

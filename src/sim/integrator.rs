@@ -72,6 +72,8 @@
 // Index loops over several parallel buffers read more clearly than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
 
+use std::ops::ControlFlow;
+
 use nalgebra::DMatrix;
 use thiserror::Error;
 
@@ -188,6 +190,12 @@ pub enum SolverError {
         time_s: f64,
         /// Step, s.
         step_s: f64,
+    },
+    /// The step callback asked to stop.
+    #[error("stopped by the caller at t = {time_s} s")]
+    Interrupted {
+        /// End of the last accepted step, s.
+        time_s: f64,
     },
     /// Too many step attempts.
     #[error("gave up after {attempts} step attempts at t = {time_s} s")]
@@ -419,6 +427,24 @@ impl Rodas4 {
         breakpoints: &[f64],
         mut on_step: impl FnMut(&StepSegment<'_>),
     ) -> Result<SolverStats, SolverError> {
+        self.solve_controlled(problem, t0, y, t_end, breakpoints, |seg| {
+            on_step(seg);
+            ControlFlow::Continue(())
+        })
+    }
+
+    /// [`Rodas4::solve`], with a callback that can stop the integration: when `on_step`
+    /// returns `Break`, `y` holds the state at the end of that step and the call returns
+    /// [`SolverError::Interrupted`] with its time.
+    pub fn solve_controlled<P: OdeProblem + ?Sized>(
+        &mut self,
+        problem: &P,
+        t0: f64,
+        y: &mut [f64],
+        t_end: f64,
+        breakpoints: &[f64],
+        mut on_step: impl FnMut(&StepSegment<'_>) -> ControlFlow<()>,
+    ) -> Result<SolverStats, SolverError> {
         let n = self.n;
         assert_eq!(
             problem.dim(),
@@ -612,7 +638,10 @@ impl Rodas4 {
                     q1: &self.q1,
                     q2: &self.q2,
                 };
-                on_step(&seg);
+                if on_step(&seg).is_break() {
+                    y.copy_from_slice(&self.y1);
+                    return Err(SolverError::Interrupted { time_s: t1 });
+                }
             }
             y.copy_from_slice(&self.y1);
             std::mem::swap(&mut self.g0, &mut self.g1);

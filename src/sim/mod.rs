@@ -44,6 +44,8 @@ pub mod model;
 pub mod params;
 pub mod profile;
 
+use std::ops::ControlFlow;
+
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use serde::Serialize;
@@ -142,6 +144,12 @@ pub enum SimError {
         /// Why.
         reason: &'static str,
     },
+    /// The output sink asked to stop (for example, it could not write).
+    #[error("the output sink stopped the run at t = {time_s} s")]
+    Stopped {
+        /// Simulated time reached, s.
+        time_s: f64,
+    },
     /// The solver could not go on.
     #[error("the solver stopped: {source}; state at the last accepted step: {state}")]
     Solver {
@@ -212,14 +220,142 @@ pub struct SimOutput {
     pub stats: SolverStats,
 }
 
+/// One output sample with every channel (the row of [`SimChannels`] at one time).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time, s (sample k is at k / sample_rate_hz).
+    pub time_s: f64,
+    /// Pedestal x acceleration with measurement noise, m/s².
+    pub accel_x_m_s2: f64,
+    /// Pedestal y acceleration with measurement noise, m/s² (the recording's signal).
+    pub accel_y_m_s2: f64,
+    /// Force of the balls on the outer race (x, y), N.
+    pub bearing_force_n: [f64; 2],
+    /// Force into the ground (x, y), N.
+    pub ground_force_n: [f64; 2],
+    /// Shaft angle, degrees (unwrapped, starting at 0).
+    pub shaft_angle_deg: f64,
+    /// Potentiometer voltage with its own noise, V.
+    pub pot_v: f64,
+    /// Shaft speed, rad/s.
+    pub shaft_speed_rad_s: f64,
+    /// Cage angle, degrees.
+    pub cage_angle_deg: f64,
+}
+
+/// Receives a run's output while the integrator produces it, so that a long run needs no
+/// memory for its output ([`simulate_into`]). The simulator itself does no I/O: a sink that
+/// writes files lives in the caller.
+pub trait SimSink {
+    /// One sample, in time order; every value is finite. `Break` stops the run.
+    fn sample(&mut self, sample: &Sample) -> ControlFlow<()>;
+    /// One ground-truth spall crossing, in time order. A crossing is passed on once no later
+    /// one can cancel it (1 µs after it), so it may arrive after samples later than itself.
+    /// `Break` stops the run.
+    fn impact(&mut self, impact: &Impact) -> ControlFlow<()>;
+}
+
+/// What [`simulate_into`] returns: counts and the solver's work counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct SimSummary {
+    /// Samples passed to the sink.
+    pub samples: usize,
+    /// Spall crossings passed to the sink.
+    pub impacts: usize,
+    /// Solver work counters.
+    pub stats: SolverStats,
+}
+
+/// The sink behind [`simulate`]: collects everything in memory.
+#[derive(Debug, Default)]
+struct Collector {
+    time_s: Vec<f64>,
+    angle_deg: Vec<f64>,
+    channels: SimChannels,
+    impacts: Vec<Impact>,
+}
+
+impl SimSink for Collector {
+    fn sample(&mut self, s: &Sample) -> ControlFlow<()> {
+        let ch = &mut self.channels;
+        self.time_s.push(s.time_s);
+        self.angle_deg.push(s.shaft_angle_deg);
+        ch.pedestal_accel_x_m_s2.push(s.accel_x_m_s2);
+        ch.pedestal_accel_y_m_s2.push(s.accel_y_m_s2);
+        ch.bearing_force_x_n.push(s.bearing_force_n[0]);
+        ch.bearing_force_y_n.push(s.bearing_force_n[1]);
+        ch.ground_force_x_n.push(s.ground_force_n[0]);
+        ch.ground_force_y_n.push(s.ground_force_n[1]);
+        ch.pot_v.push(s.pot_v);
+        ch.shaft_speed_rad_s.push(s.shaft_speed_rad_s);
+        ch.cage_angle_deg.push(s.cage_angle_deg);
+        ControlFlow::Continue(())
+    }
+
+    fn impact(&mut self, i: &Impact) -> ControlFlow<()> {
+        self.impacts.push(*i);
+        ControlFlow::Continue(())
+    }
+}
+
 /// Runs the model with `params` under `profile` for `duration_s` seconds, calling
-/// `progress(fraction)` now and then (fraction of the simulated time done).
+/// `progress(fraction)` now and then (fraction of the simulated time done), and returns the
+/// whole output in memory. For long runs prefer [`simulate_into`].
 pub fn simulate(
     params: &SimParams,
     profile: &SpeedProfile,
     duration_s: f64,
-    mut progress: impl FnMut(f64),
+    progress: impl FnMut(f64),
 ) -> Result<SimOutput, SimError> {
+    let mut c = Collector::default();
+    let n = ((duration_s * params.sample_rate_hz) + 1e-9).floor();
+    if n.is_finite() && n > 0.0 && n < 1e9 {
+        let n = n as usize;
+        c.time_s.reserve(n);
+        c.angle_deg.reserve(n);
+        let ch = &mut c.channels;
+        for v in [
+            &mut ch.pedestal_accel_x_m_s2,
+            &mut ch.pedestal_accel_y_m_s2,
+            &mut ch.bearing_force_x_n,
+            &mut ch.bearing_force_y_n,
+            &mut ch.ground_force_x_n,
+            &mut ch.ground_force_y_n,
+            &mut ch.pot_v,
+            &mut ch.shaft_speed_rad_s,
+            &mut ch.cage_angle_deg,
+        ] {
+            v.reserve(n);
+        }
+    }
+    let summary = simulate_into(params, profile, duration_s, &mut c, progress)?;
+    let recording = Recording {
+        sample_rate_hz: params.sample_rate_hz,
+        time_s: c.time_s,
+        accel: c.channels.pedestal_accel_y_m_s2.clone(),
+        shaft_angle_deg: c.angle_deg,
+    };
+    Ok(SimOutput {
+        recording,
+        channels: c.channels,
+        impacts: c.impacts,
+        stats: summary.stats,
+    })
+}
+
+/// Runs the model like [`simulate`], passing each sample and spall crossing to `sink` as
+/// soon as the integrator has produced it; memory use does not grow with the duration.
+///
+/// A sample that is not finite is never passed on: the run stops with
+/// [`SimError::Solver`] (source [`SolverError::NonFinite`]) at its time. When the sink breaks,
+/// the run stops with [`SimError::Stopped`].
+pub fn simulate_into(
+    params: &SimParams,
+    profile: &SpeedProfile,
+    duration_s: f64,
+    sink: &mut impl SimSink,
+    mut progress: impl FnMut(f64),
+) -> Result<SimSummary, SimError> {
     let planned = profile.plan(duration_s)?;
     let breakpoints = planned.breakpoints();
     let model = BearingModel::new(params, planned)?;
@@ -255,22 +391,6 @@ pub fn simulate(
 
     let rate = params.sample_rate_hz;
     let n_samples = ((duration_s * rate) + 1e-9).floor() as usize;
-    let mut ch = SimChannels::default();
-    let mut time_s = Vec::with_capacity(n_samples);
-    let mut angle_deg = Vec::with_capacity(n_samples);
-    for v in [
-        &mut ch.pedestal_accel_x_m_s2,
-        &mut ch.pedestal_accel_y_m_s2,
-        &mut ch.bearing_force_x_n,
-        &mut ch.bearing_force_y_n,
-        &mut ch.ground_force_x_n,
-        &mut ch.ground_force_y_n,
-        &mut ch.pot_v,
-        &mut ch.shaft_speed_rad_s,
-        &mut ch.cage_angle_deg,
-    ] {
-        v.reserve(n_samples);
-    }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(params.seed);
     let accel_noise = Normal::new(0.0, params.noise_rms_m_s2).map_err(|_| SimError::Negative {
         name: "noise_rms_m_s2",
@@ -280,19 +400,25 @@ pub fn simulate(
         name: "pot_noise_rms_v",
         value: params.pot_noise_rms_v,
     })?;
-    let mut impacts = Vec::new();
     let mut y = model.initial_state();
     let mut scratch = vec![0.0; 2 * nq];
     let mut next = 0usize;
-    let mut bad_sample: Option<usize> = None;
     let n_contact_events = 2 * model.balls();
     let mut steps_seen = 0u64;
     let mut plan: Vec<(usize, f64)> = Vec::with_capacity(model.balls());
-    let mut emit = |t: f64,
-                    state: &[f64],
-                    plan: Option<&[(usize, f64)]>,
-                    ch: &mut SimChannels,
-                    rng: &mut rand_chacha::ChaCha8Rng| {
+    // Why the run stopped early, if it did.
+    enum Stop {
+        Sink(f64),
+        NonFinite(f64),
+    }
+    let mut stop: Option<Stop> = None;
+    let mut summary = SimSummary::default();
+    let emit = |t: f64,
+                state: &[f64],
+                plan: Option<&[(usize, f64)]>,
+                rng: &mut rand_chacha::ChaCha8Rng,
+                sink: &mut dyn SimSink|
+     -> Option<Stop> {
         let c = match plan {
             Some(p) => model.channels_planned(t, state, p),
             None => model.channels(t, state),
@@ -308,116 +434,148 @@ pub fn simulate(
         } else {
             0.0
         };
-        let ax = c.pedestal_accel_m_s2[0] + nx;
-        let ay = c.pedestal_accel_m_s2[1] + ny;
         let deg = c.shaft_angle_rad.to_degrees();
-        let pot = params.pot_offset_v + params.pot_gain_v_per_deg * deg + np;
-        time_s.push(t);
-        angle_deg.push(deg);
-        ch.pedestal_accel_x_m_s2.push(ax);
-        ch.pedestal_accel_y_m_s2.push(ay);
-        ch.bearing_force_x_n.push(c.bearing_force_n[0]);
-        ch.bearing_force_y_n.push(c.bearing_force_n[1]);
-        ch.ground_force_x_n.push(c.ground_force_n[0]);
-        ch.ground_force_y_n.push(c.ground_force_n[1]);
-        ch.pot_v.push(pot);
-        ch.shaft_speed_rad_s.push(c.shaft_speed_rad_s);
-        ch.cage_angle_deg.push(c.cage_angle_rad.to_degrees());
-        ax.is_finite() && ay.is_finite() && pot.is_finite()
+        let s = Sample {
+            time_s: t,
+            accel_x_m_s2: c.pedestal_accel_m_s2[0] + nx,
+            accel_y_m_s2: c.pedestal_accel_m_s2[1] + ny,
+            bearing_force_n: c.bearing_force_n,
+            ground_force_n: c.ground_force_n,
+            shaft_angle_deg: deg,
+            pot_v: params.pot_offset_v + params.pot_gain_v_per_deg * deg + np,
+            shaft_speed_rad_s: c.shaft_speed_rad_s,
+            cage_angle_deg: c.cage_angle_rad.to_degrees(),
+        };
+        let finite = [
+            s.accel_x_m_s2,
+            s.accel_y_m_s2,
+            s.bearing_force_n[0],
+            s.bearing_force_n[1],
+            s.ground_force_n[0],
+            s.ground_force_n[1],
+            s.shaft_angle_deg,
+            s.pot_v,
+            s.shaft_speed_rad_s,
+            s.cage_angle_deg,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
+        if !finite {
+            return Some(Stop::NonFinite(t));
+        }
+        sink.sample(&s).is_break().then_some(Stop::Sink(t))
     };
-    if n_samples > 0 {
-        if !emit(0.0, &y, None, &mut ch, &mut rng) {
-            bad_sample = Some(0);
+    // Crossings wait here until no later crossing can cancel them (see below).
+    let mut pending: Vec<Impact> = Vec::new();
+    let result = {
+        if n_samples > 0 {
+            stop = emit(0.0, &y, None, &mut rng, sink);
+            next = 1;
+            summary.samples = usize::from(stop.is_none());
         }
-        next = 1;
-    }
-    let result = solver.solve(&model, 0.0, &mut y, duration_s, &breakpoints, |seg| {
-        let mut planned = false;
-        if next < n_samples && (next as f64 / rate) <= seg.t1 {
-            planned = model.output_plan(seg.g0, seg.g1, &mut plan);
-        }
-        while next < n_samples {
-            let t = next as f64 / rate;
-            if t > seg.t1 {
-                break;
-            }
-            seg.interpolate(t, &mut scratch);
-            let p = if planned { Some(plan.as_slice()) } else { None };
-            if !emit(t, &scratch, p, &mut ch, &mut rng) && bad_sample.is_none() {
-                bad_sample = Some(next);
-            }
-            next += 1;
-        }
-        for (k, w) in model.window_events().iter().enumerate() {
-            let (a, b) = (seg.g0[n_contact_events + k], seg.g1[n_contact_events + k]);
-            if (a > 0.0) != (b > 0.0) {
-                // The integrator ends a step within event_step_s after a change of the active
-                // set (or takes a step no longer than that), so the crossing lies in
-                // [max(t0, t1 − event_step_s), t1]: take the middle.
-                let lo = seg.t0.max(seg.t1 - params.event_step_s);
-                let t = 0.5 * (lo + seg.t1);
-                seg.interpolate(t, &mut scratch);
-                let (theta, _) = model.shaft_motion(t, &scratch);
-                let edge = if b > 0.0 { Edge::Entry } else { Edge::Exit };
-                // A contact sitting on a spall edge can flip across it and back within
-                // nanoseconds (rounding in the window function while the ball climbs out). Such
-                // a pair is not a new impact: cancel it against the previous crossing of the same
-                // contact and spall if that came less than 1 µs earlier with the opposite edge.
-                if let Some(pos) = impacts.iter().rposition(|i: &Impact| {
-                    i.ball == w.ball && i.fault == w.fault && i.race == w.race
-                }) {
-                    let prev = impacts[pos];
-                    if prev.edge != edge && t - prev.time_s < 1e-6 {
-                        impacts.remove(pos);
-                        continue;
+        if stop.is_some() {
+            Ok(SolverStats::default())
+        } else {
+            solver.solve_controlled(&model, 0.0, &mut y, duration_s, &breakpoints, |seg| {
+                let mut planned = false;
+                if next < n_samples && (next as f64 / rate) <= seg.t1 {
+                    planned = model.output_plan(seg.g0, seg.g1, &mut plan);
+                }
+                while next < n_samples {
+                    let t = next as f64 / rate;
+                    if t > seg.t1 {
+                        break;
+                    }
+                    seg.interpolate(t, &mut scratch);
+                    let p = if planned { Some(plan.as_slice()) } else { None };
+                    if let Some(s) = emit(t, &scratch, p, &mut rng, sink) {
+                        stop = Some(s);
+                        return ControlFlow::Break(());
+                    }
+                    summary.samples += 1;
+                    next += 1;
+                }
+                for (k, w) in model.window_events().iter().enumerate() {
+                    let (a, b) = (seg.g0[n_contact_events + k], seg.g1[n_contact_events + k]);
+                    if (a > 0.0) != (b > 0.0) {
+                        // The integrator ends a step within event_step_s after a change of the
+                        // active set (or takes a step no longer than that), so the crossing lies
+                        // in [max(t0, t1 − event_step_s), t1]: take the middle.
+                        let lo = seg.t0.max(seg.t1 - params.event_step_s);
+                        let t = 0.5 * (lo + seg.t1);
+                        seg.interpolate(t, &mut scratch);
+                        let (theta, _) = model.shaft_motion(t, &scratch);
+                        let edge = if b > 0.0 { Edge::Entry } else { Edge::Exit };
+                        // A contact sitting on a spall edge can flip across it and back within
+                        // nanoseconds (rounding in the window function while the ball climbs
+                        // out). Such a pair is not a new impact: cancel it against the previous
+                        // crossing of the same contact and spall if that came less than 1 µs
+                        // earlier with the opposite edge.
+                        if let Some(pos) = pending.iter().rposition(|i: &Impact| {
+                            i.ball == w.ball && i.fault == w.fault && i.race == w.race
+                        }) {
+                            let prev = pending[pos];
+                            if prev.edge != edge && t - prev.time_s < 1e-6 {
+                                pending.remove(pos);
+                                continue;
+                            }
+                        }
+                        pending.push(Impact {
+                            time_s: t,
+                            shaft_angle_deg: theta.to_degrees(),
+                            ball: w.ball,
+                            race: w.race,
+                            site: params.faults[w.fault].kind,
+                            fault: w.fault,
+                            edge,
+                            load_n: model.unfaulted_load_n(seg.y0, w.ball, w.race),
+                        });
                     }
                 }
-                impacts.push(Impact {
-                    time_s: t,
-                    shaft_angle_deg: theta.to_degrees(),
-                    ball: w.ball,
-                    race: w.race,
-                    site: params.faults[w.fault].kind,
-                    fault: w.fault,
-                    edge,
-                    load_n: model.unfaulted_load_n(seg.y0, w.ball, w.race),
-                });
-            }
+                // Pass on the crossings that nothing can cancel any more.
+                let ripe = pending
+                    .iter()
+                    .take_while(|i| seg.t1 - i.time_s >= 1e-6)
+                    .count();
+                for i in pending.drain(..ripe) {
+                    if sink.impact(&i).is_break() {
+                        stop = Some(Stop::Sink(seg.t1));
+                        return ControlFlow::Break(());
+                    }
+                    summary.impacts += 1;
+                }
+                steps_seen += 1;
+                if steps_seen % 2000 == 0 {
+                    progress(seg.t1 / duration_s);
+                }
+                ControlFlow::Continue(())
+            })
         }
-        steps_seen += 1;
-        if steps_seen % 2000 == 0 {
-            progress(seg.t1 / duration_s);
-        }
-    });
-    let stats = result.map_err(|source| SimError::Solver {
-        source,
-        state: state_summary(&model, &y),
-    })?;
-    if let Some(k) = bad_sample {
-        return Err(SimError::Solver {
-            source: SolverError::NonFinite {
-                time_s: k as f64 / rate,
-                index: 0,
-            },
-            state: state_summary(&model, &y),
-        });
-    }
-    // A sample exactly at the end time is emitted by the last step; keep exactly n_samples.
-    time_s.truncate(n_samples);
-    angle_deg.truncate(n_samples);
-    progress(1.0);
-    let recording = Recording {
-        sample_rate_hz: rate,
-        time_s,
-        accel: ch.pedestal_accel_y_m_s2.clone(),
-        shaft_angle_deg: angle_deg,
     };
-    Ok(SimOutput {
-        recording,
-        channels: ch,
-        impacts,
-        stats,
-    })
+    match (result, stop) {
+        (_, Some(Stop::Sink(time_s))) => return Err(SimError::Stopped { time_s }),
+        (_, Some(Stop::NonFinite(time_s))) => {
+            return Err(SimError::Solver {
+                source: SolverError::NonFinite { time_s, index: 0 },
+                state: state_summary(&model, &y),
+            })
+        }
+        (Err(source), None) => {
+            return Err(SimError::Solver {
+                source,
+                state: state_summary(&model, &y),
+            })
+        }
+        (Ok(stats), None) => summary.stats = stats,
+    }
+    for i in pending {
+        if sink.impact(&i).is_break() {
+            return Err(SimError::Stopped { time_s: duration_s });
+        }
+        summary.impacts += 1;
+    }
+    progress(1.0);
+    Ok(summary)
 }
 
 fn state_summary(model: &BearingModel, y: &[f64]) -> String {

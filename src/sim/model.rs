@@ -1171,6 +1171,46 @@ mod tests {
     }
 
     #[test]
+    fn external_radial_load_adds_to_the_shaft_weight() {
+        // 100 N more, straight down: Harris with F_r = m_s g + 100 N, within 0.5 %.
+        let p = SimParams {
+            external_load_n: [0.0, -100.0],
+            ..SimParams::default()
+        };
+        let m = model(&p, 0.0);
+        let loads = m.ball_loads_n(0.0, &m.static_state());
+        let max = loads.iter().map(|l| l[0]).fold(0.0, f64::max);
+        let harris = harris_max_load(&p, p.shaft_mass_kg * p.gravity_m_s2 + 100.0);
+        assert!(harris > 80.0, "harris {harris}");
+        assert!((max - harris).abs() / harris < 0.005, "{max} vs {harris}");
+        assert!((loads[0][0] - max).abs() < 1e-9, "{loads:?}");
+    }
+
+    #[test]
+    fn depth_is_limited_by_geometry_unless_literal_and_faults_combine() {
+        let mut p = SimParams::default();
+        for site in [FaultSite::OuterRace, FaultSite::InnerRace, FaultSite::Ball] {
+            p.faults.push(Fault::reference(site));
+        }
+        let m = model(&p, 0.0);
+        let f = &m.faults;
+        // The notes (item 3): about 51 µm (outer race), 40 µm (inner race), and 0.71 µm /
+        // 0.56 µm for a ball spall at the inner / outer contact, instead of the paper's 1 mm.
+        assert!((f[0].depth_outer_m - 51e-6).abs() < 2e-6, "{:?}", f[0]);
+        assert!((f[1].depth_inner_m - 40e-6).abs() < 2e-6, "{:?}", f[1]);
+        assert!((f[2].depth_inner_m - 0.71e-6).abs() < 0.03e-6, "{:?}", f[2]);
+        assert!((f[2].depth_outer_m - 0.56e-6).abs() < 0.03e-6, "{:?}", f[2]);
+        // Every fault gets its window functions: N for each race fault, two for the ball.
+        assert_eq!(m.window_events().len(), 2 * p.balls + 2);
+        p.depth_mode = DepthMode::Literal;
+        let m = model(&p, 0.0);
+        assert_eq!(m.faults[0].depth_outer_m, 1e-3);
+        assert_eq!(m.faults[1].depth_inner_m, 1e-3);
+        assert_eq!(m.faults[2].depth_inner_m, 1e-3);
+        assert_eq!(m.faults[2].depth_outer_m, 1e-3);
+    }
+
+    #[test]
     fn gravity_readings_move_the_load_zone() {
         let p = SimParams {
             gravity_reading: GravityReading::AllSpringsAtRest,
