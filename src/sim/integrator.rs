@@ -472,8 +472,11 @@ impl Rodas4 {
         let layout = problem.arrowhead_layout();
         let planned = matches!(
             (&self.linear, positions, &layout),
-            (StageSolver::Arrowhead(_), Some(_), Some(_))
-                | (StageSolver::Reduced(_), Some(_), None)
+            (
+                StageSolver::Arrowhead(_) | StageSolver::Balls(_),
+                Some(_),
+                Some(_)
+            ) | (StageSolver::Reduced(_), Some(_), None)
                 | (StageSolver::Dense(_), None, _)
         );
         if !planned {
@@ -739,12 +742,11 @@ impl Rodas4 {
         for s in 0..6 {
             // f at the stage point (stage 0 reuses f0).
             if s > 0 {
-                for i in 0..n {
-                    let mut v = y[i];
-                    for (j, aij) in a[s].iter().enumerate() {
-                        v += aij * self.u[j][i];
-                    }
-                    self.ytmp[i] = v;
+                // Whole-vector updates (axpy) rather than a gather per component: they
+                // vectorise.
+                self.ytmp.copy_from_slice(y);
+                for (j, &aij) in a[s].iter().enumerate() {
+                    axpy(&mut self.ytmp, aij, &self.u[j]);
                 }
                 let ts = if s >= 4 { t_last } else { t + alpha[s] * h };
                 problem.rhs(ts, &self.ytmp, &mut self.fs);
@@ -752,12 +754,12 @@ impl Rodas4 {
             } else {
                 self.fs.copy_from_slice(&self.f0);
             }
+            let gh = gam[s] * h;
             for i in 0..n {
-                let mut v = self.fs[i] + gam[s] * h * self.dfdt[i];
-                for (j, cij) in c[s].iter().enumerate() {
-                    v += cij * inv_h * self.u[j][i];
-                }
-                self.rhsb[i] = v;
+                self.rhsb[i] = self.fs[i] + gh * self.dfdt[i];
+            }
+            for (j, &cij) in c[s].iter().enumerate() {
+                axpy(&mut self.rhsb, cij * inv_h, &self.u[j]);
             }
             self.linear.solve(&mut self.rhsb);
             for i in 0..n {
@@ -776,6 +778,13 @@ impl Rodas4 {
             self.q2[i] = DD31 * u(0) + DD32 * u(1) + DD33 * u(2) + DD34 * u(3) + DD35 * u(4);
         }
         true
+    }
+}
+
+/// y += a x.
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
     }
 }
 

@@ -146,6 +146,231 @@ pub enum StageSolver {
     Reduced(Reduced),
     /// Reduction to the positions, then the arrowhead Schur-complement solve.
     Arrowhead(Box<Arrowhead>),
+    /// The same solve, unrolled for the bearing's layout: the globals first (at most
+    /// [`BALL_GLOBALS_MAX`]), then contiguous 3 × 3 ball blocks.
+    Balls(Box<BallArrowhead>),
+}
+
+/// Most globals the unrolled [`BallArrowhead`] handles.
+pub const BALL_GLOBALS_MAX: usize = 8;
+const NG: usize = BALL_GLOBALS_MAX;
+
+/// The arrowhead solve with fixed-size blocks: globals 0..ng, then blocks of three. Same
+/// algebra as [`Arrowhead`], with explicit inverses of the 3 × 3 blocks (adjugate) and of the
+/// Schur complement (from a pivoted LU), so that each of the six stage solves per step is
+/// a few hundred multiply-adds over contiguous rows.
+#[derive(Debug, Clone)]
+pub struct BallArrowhead {
+    nq: usize,
+    ng: usize,
+    nb: usize,
+    c: f64,
+    /// Rows of B for the globals, each over all nq columns.
+    b_glob: Vec<f64>,
+    /// Rows of B for the block coordinates: globals, then the row's own block.
+    b_blk: Vec<([f64; NG], [f64; 3])>,
+    d_inv: Vec<[[f64; 3]; 3]>,
+    /// X_k = D_k⁻¹ R_k (3 × ng).
+    x: Vec<[[f64; NG]; 3]>,
+    /// C_k (ng × 3).
+    cb: Vec<[[f64; 3]; NG]>,
+    schur: DenseLu,
+    schur_inv: [[f64; NG]; NG],
+    u: Vec<f64>,
+}
+
+impl BallArrowhead {
+    fn new(nq: usize, ng: usize) -> Self {
+        let nb = (nq - ng) / 3;
+        Self {
+            nq,
+            ng,
+            nb,
+            c: 0.0,
+            b_glob: vec![0.0; ng * nq],
+            b_blk: vec![([0.0; NG], [0.0; 3]); 3 * nb],
+            d_inv: vec![[[0.0; 3]; 3]; nb],
+            x: vec![[[0.0; NG]; 3]; nb],
+            cb: vec![[[0.0; 3]; NG]; nb],
+            schur: DenseLu::new(ng),
+            schur_inv: [[0.0; NG]; NG],
+            u: vec![0.0; nq],
+        }
+    }
+
+    fn factor(&mut self, jac: &DMatrix<f64>, c: f64) -> bool {
+        let (nq, ng) = (self.nq, self.ng);
+        let n = 2 * nq;
+        self.c = c;
+        let data = jac.as_slice();
+        // Column-major: A_ij = J[nq + i, j], B_ij = J[nq + i, nq + j].
+        let a = |i: usize, j: usize| data[j * n + nq + i];
+        let b = |i: usize, j: usize| data[(nq + j) * n + nq + i];
+        let s = |i: usize, j: usize| {
+            let d = if i == j { c * c } else { 0.0 };
+            d - c * b(i, j) - a(i, j)
+        };
+        for i in 0..ng {
+            for j in 0..nq {
+                self.b_glob[i * nq + j] = b(i, j);
+            }
+        }
+        {
+            let m = self.schur.matrix_mut();
+            for i in 0..ng {
+                for j in 0..ng {
+                    m[i * ng + j] = s(i, j);
+                }
+            }
+        }
+        for k in 0..self.nb {
+            let o = ng + 3 * k;
+            for r in 0..3 {
+                let row = &mut self.b_blk[3 * k + r];
+                for j in 0..ng {
+                    row.0[j] = b(o + r, j);
+                }
+                for j in 0..3 {
+                    row.1[j] = b(o + r, o + j);
+                }
+            }
+            let mut d = [[0.0; 3]; 3];
+            for r in 0..3 {
+                for j in 0..3 {
+                    d[r][j] = s(o + r, o + j);
+                }
+            }
+            // Adjugate inverse.
+            let cof = |r0: usize, r1: usize, c0: usize, c1: usize| {
+                d[r0][c0] * d[r1][c1] - d[r0][c1] * d[r1][c0]
+            };
+            let adj = [
+                [cof(1, 2, 1, 2), -cof(0, 2, 1, 2), cof(0, 1, 1, 2)],
+                [-cof(1, 2, 0, 2), cof(0, 2, 0, 2), -cof(0, 1, 0, 2)],
+                [cof(1, 2, 0, 1), -cof(0, 2, 0, 1), cof(0, 1, 0, 1)],
+            ];
+            let det = d[0][0] * adj[0][0] + d[0][1] * adj[1][0] + d[0][2] * adj[2][0];
+            if !(det.is_finite() && det != 0.0) {
+                return false;
+            }
+            let inv_det = 1.0 / det;
+            let inv = &mut self.d_inv[k];
+            for r in 0..3 {
+                for j in 0..3 {
+                    inv[r][j] = adj[r][j] * inv_det;
+                }
+            }
+            let inv = self.d_inv[k];
+            let x = &mut self.x[k];
+            for j in 0..ng {
+                let col = [s(o, j), s(o + 1, j), s(o + 2, j)];
+                for r in 0..3 {
+                    x[r][j] = inv[r][0] * col[0] + inv[r][1] * col[1] + inv[r][2] * col[2];
+                }
+            }
+            let cb = &mut self.cb[k];
+            for i in 0..ng {
+                for r in 0..3 {
+                    cb[i][r] = s(i, o + r);
+                }
+            }
+            let (x, cb) = (&self.x[k], &self.cb[k]);
+            let m = self.schur.matrix_mut();
+            for i in 0..ng {
+                for j in 0..ng {
+                    m[i * ng + j] -= cb[i][0] * x[0][j] + cb[i][1] * x[1][j] + cb[i][2] * x[2][j];
+                }
+            }
+        }
+        if !self.schur.factor() {
+            return false;
+        }
+        let mut e = [0.0; NG];
+        for j in 0..ng {
+            e.fill(0.0);
+            e[j] = 1.0;
+            self.schur.solve(&mut e[..ng]);
+            for i in 0..ng {
+                self.schur_inv[i][j] = e[i];
+            }
+        }
+        true
+    }
+
+    fn solve(&mut self, rhs: &mut [f64]) {
+        let (nq, ng, c) = (self.nq, self.ng, self.c);
+        let (rq, rv) = rhs.split_at_mut(nq);
+        let u = &mut self.u;
+        // w = r_v + (c I − B) r_q, kept in u.
+        for i in 0..ng {
+            let row = &self.b_glob[i * nq..(i + 1) * nq];
+            let mut acc = [0.0f64; 4];
+            let chunks = nq / 4;
+            for k in 0..chunks {
+                for l in 0..4 {
+                    acc[l] += row[4 * k + l] * rq[4 * k + l];
+                }
+            }
+            for k in 4 * chunks..nq {
+                acc[0] += row[k] * rq[k];
+            }
+            u[i] = rv[i] + c * rq[i] - ((acc[0] + acc[1]) + (acc[2] + acc[3]));
+        }
+        let rqg = &rq[..ng];
+        for k in 0..self.nb {
+            let o = ng + 3 * k;
+            for r in 0..3 {
+                let (g, own) = &self.b_blk[3 * k + r];
+                let mut acc = own[0] * rq[o] + own[1] * rq[o + 1] + own[2] * rq[o + 2];
+                for j in 0..ng {
+                    acc += g[j] * rqg[j];
+                }
+                u[o + r] = rv[o + r] + c * rq[o + r] - acc;
+            }
+        }
+        // z_k = D_k⁻¹ w_k; r_g −= C_k z_k.
+        let mut rg = [0.0; NG];
+        rg[..ng].copy_from_slice(&u[..ng]);
+        for k in 0..self.nb {
+            let o = ng + 3 * k;
+            let inv = &self.d_inv[k];
+            let w = [u[o], u[o + 1], u[o + 2]];
+            let z = [
+                inv[0][0] * w[0] + inv[0][1] * w[1] + inv[0][2] * w[2],
+                inv[1][0] * w[0] + inv[1][1] * w[1] + inv[1][2] * w[2],
+                inv[2][0] * w[0] + inv[2][1] * w[1] + inv[2][2] * w[2],
+            ];
+            u[o..o + 3].copy_from_slice(&z);
+            let cb = &self.cb[k];
+            for i in 0..ng {
+                rg[i] -= cb[i][0] * z[0] + cb[i][1] * z[1] + cb[i][2] * z[2];
+            }
+        }
+        let mut ug = [0.0; NG];
+        for i in 0..ng {
+            let mut acc = 0.0;
+            for j in 0..ng {
+                acc += self.schur_inv[i][j] * rg[j];
+            }
+            ug[i] = acc;
+        }
+        u[..ng].copy_from_slice(&ug[..ng]);
+        for k in 0..self.nb {
+            let o = ng + 3 * k;
+            let x = &self.x[k];
+            for r in 0..3 {
+                let mut acc = 0.0;
+                for j in 0..ng {
+                    acc += x[r][j] * ug[j];
+                }
+                u[o + r] -= acc;
+            }
+        }
+        for i in 0..nq {
+            rv[i] = c * u[i] - rq[i];
+            rq[i] = u[i];
+        }
+    }
 }
 
 /// The block structure of a position-reduced matrix: global indices and independent blocks.
@@ -191,8 +416,25 @@ pub struct Reduced {
 }
 
 impl StageSolver {
-    /// Plans the arrowhead solver for n = 2 nq with the given layout of the positions.
+    /// Plans the arrowhead solver for n = 2 nq with the given layout of the positions: the
+    /// unrolled [`BallArrowhead`] when the globals come first (at most [`BALL_GLOBALS_MAX`]) and
+    /// the blocks are contiguous triples after them, the general [`Arrowhead`] otherwise.
     pub fn arrowhead(nq: usize, layout: ArrowheadLayout) -> Self {
+        let ng = layout.globals.len();
+        let balls = ng <= BALL_GLOBALS_MAX
+            && layout.globals.iter().enumerate().all(|(k, &g)| g == k)
+            && ng + 3 * layout.blocks.len() == nq
+            && layout.blocks.iter().enumerate().all(|(k, bl)| {
+                bl.len() == 3 && bl.iter().enumerate().all(|(r, &i)| i == ng + 3 * k + r)
+            });
+        if balls {
+            return StageSolver::Balls(Box::new(BallArrowhead::new(nq, ng)));
+        }
+        Self::arrowhead_general(nq, layout)
+    }
+
+    /// Plans the general arrowhead solver (any index sets), whatever the layout.
+    pub fn arrowhead_general(nq: usize, layout: ArrowheadLayout) -> Self {
         let ng = layout.globals.len();
         let mut b_cols: Vec<Vec<usize>> = vec![(0..nq).collect(); nq];
         for bl in &layout.blocks {
@@ -278,6 +520,7 @@ impl StageSolver {
                 r.lu.factor()
             }
             StageSolver::Arrowhead(r) => r.factor(jac, c),
+            StageSolver::Balls(r) => r.factor(jac, c),
         }
     }
 
@@ -303,6 +546,7 @@ impl StageSolver {
                 }
             }
             StageSolver::Arrowhead(r) => r.solve(rhs),
+            StageSolver::Balls(r) => r.solve(rhs),
         }
     }
 }
@@ -557,17 +801,20 @@ mod tests {
             let r: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
             let c = 5.0;
             let want = reference(&jac, c, &r);
-            let mut s = StageSolver::arrowhead(nq, layout);
-            assert!(s.factor(&jac, c));
-            let mut x = r.clone();
-            s.solve(&mut x);
-            for i in 0..n {
-                assert!(
-                    (x[i] - want[i]).abs() < 1e-9 * (1.0 + want[i].abs()),
-                    "{i}: {} vs {}",
-                    x[i],
-                    want[i]
-                );
+            let fast = StageSolver::arrowhead(nq, layout.clone());
+            assert!(matches!(fast, StageSolver::Balls(_)));
+            for mut s in [fast, StageSolver::arrowhead_general(nq, layout.clone())] {
+                assert!(s.factor(&jac, c));
+                let mut x = r.clone();
+                s.solve(&mut x);
+                for i in 0..n {
+                    assert!(
+                        (x[i] - want[i]).abs() < 1e-9 * (1.0 + want[i].abs()),
+                        "{i}: {} vs {}",
+                        x[i],
+                        want[i]
+                    );
+                }
             }
         }
     }
