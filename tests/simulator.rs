@@ -698,3 +698,30 @@ fn streaming_sink_gets_the_collected_output_and_can_stop_the_run() {
     );
     assert_eq!(stop.samples.len(), 10);
 }
+
+/// Ramped (smooth) spall edges at 1 RPM: the ball rides each ramp for about a second at
+/// near-zero deflection. The crossings are still found where the step edges put them (the
+/// ramp starts at the window edge), and the work stays bounded: 885 steps and 6 225
+/// right-hand sides for these 3 s when written (it used to be a cascade of event rejections
+/// costing over 100× the step-edge run); 40 % headroom.
+#[test]
+fn ramped_spall_edges_at_1_rpm_stay_cheap() {
+    use angle_diag::sim::params::SpallEdge;
+    let p = SimParams {
+        sample_rate_hz: 5_000.0,
+        spall_edge: SpallEdge::Ramp { fraction: 0.2 },
+        ..faulty(FaultSite::OuterRace)
+    };
+    let out = simulate(&p, &SpeedProfile::paper(), 3.0, |_| {}).unwrap();
+    let angles: Vec<f64> = out.impacts.iter().map(|i| i.shaft_angle_deg).collect();
+    assert_eq!(angles.len(), 2, "{:?}", out.impacts);
+    assert!(
+        (angles[0] - 0.6).abs() < 0.3 && (angles[1] - 7.1).abs() < 0.3,
+        "{angles:?}"
+    );
+    assert!(
+        out.stats.steps <= 1250 && out.stats.rhs_evals <= 8800,
+        "{:?}",
+        out.stats
+    );
+}

@@ -20,13 +20,22 @@
 //! eigenvalues of the linearised model; `toml` to read parameter files through `serde`. The
 //! stage solves are hand-written ([`linsolve`]) because they exploit the model's structure.
 //!
-//! # Performance (release build, shared 2-core machine; `SIM_FIGURES=1 cargo bench --bench sim`)
+//! # Performance (`cargo bench --bench sim`, medians of 5 runs, release build)
 //!
-//! - Paper scenario, 116 s, 50 kHz output, outer spall: about 2.0 s of wall time (≈ 58× real
-//!   time); 29 438 steps, 5 598 rejected, 1 598 event rejections, 212 608 right-hand sides,
-//!   29 438 Jacobians.
-//! - 600 RPM, outer spall, 50 kHz: about 0.6 simulated seconds per wall second; per simulated
-//!   second 54 272 steps, 13 908 rejected, 7 207 event rejections, 431 207 right-hand sides.
+//! Measured on the shared 2-core machine at a load average of about 11, so the wall times are
+//! about 2.5× what one free core gives (the CPU time is printed beside them):
+//!
+//! - Paper scenario, 116 s, 50 kHz output, outer spall: 3.5 s of wall time; 27 980 steps,
+//!   5 349 rejected, 159 event rejections, 195 420 right-hand sides, 27 980 Jacobians.
+//! - 600 RPM, outer spall, 50 kHz, 1 s: 0.49 simulated seconds per wall second; 46 871 steps,
+//!   13 385 rejected, 922 event rejections, 352 761 right-hand sides, 46 871 Jacobians.
+//!
+//! Events (contact open/close, spall edges) are located on the dense output, one rejection
+//! each; the stage systems are solved through the arrowhead structure with fixed-size blocks.
+//! The remaining step count at 600 RPM comes from the unloaded balls rattling against the
+//! inner race (about 170 contact changes per ball per second) and from the clamp P ≥ 0 of
+//! separating damped contacts, which is continuous and not tracked (tracking it doubled the
+//! rejections: the contact slides along the clamp).
 //!
 //! ```
 //! use angle_diag::sim::{simulate, params::SimParams, profile::SpeedProfile};

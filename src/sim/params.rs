@@ -153,9 +153,12 @@ pub enum SpallEdge {
     /// A linear ramp in cos(angle from the centre): the depth grows from 0 at the edge to full
     /// depth `fraction` × half-width inside it. Smooth edges make the hits at 1 RPM almost
     /// quasi-static (the notes warn of this); the Jacobian includes the ramp's slope.
-    /// Cost: at 1 RPM the ball rides the ramp at near-zero deflection, where the Hertz law is
-    /// not smooth, and the solver rejects about half its steps (29 s of the paper scenario took
-    /// 44 s of wall time, against 0.4 s with step edges); at 600 RPM it costs nothing extra.
+    /// Cost: at 1 RPM the ball rides the ramp for about a second at near-zero deflection,
+    /// where the Hertz law is not smooth and the contact opens and closes often. That used to
+    /// cost a cascade of event rejections per crossing (29 s of the paper scenario took 44 s of
+    /// wall time); with the events located on the dense output it takes fewer steps than the
+    /// step edges (4 149 against 6 847 for those 29 s at 20 kHz), though the output samples
+    /// cost more, because the depth varies inside a step.
     Ramp {
         /// Part of the half-width taken by each ramp, in (0, 1].
         fraction: f64,
