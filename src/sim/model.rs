@@ -85,7 +85,13 @@ pub fn ball_index(j: usize) -> usize {
 
 /// Receives ∂F_i/∂q_j (`velocity` false) or ∂F_i/∂q̇_j (true) contributions: (i, j, value,
 /// velocity).
-type JacobianSink<'a> = dyn FnMut(usize, usize, f64, bool) + 'a;
+/// Generic rather than `dyn`, so that each use is inlined and the right-hand side (no sink)
+/// compiles without the Jacobian code.
+trait JacobianSink: FnMut(usize, usize, f64, bool) {}
+impl<F: FnMut(usize, usize, f64, bool)> JacobianSink for F {}
+
+/// The sink type of a call without a Jacobian.
+type NoJacobian = fn(usize, usize, f64, bool);
 
 /// A fault prepared for evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -595,12 +601,12 @@ impl BearingModel {
     /// Generalised forces F(t, q, q̇) into `f` (length nq); if `jac` is given, adds
     /// ∂F/∂q into its (row, col) block via `kq(i, j, v)` and ∂F/∂q̇ via `cv(i, j, v)`, and
     /// ∂F/∂ω_s (velocity drive) into `dw[..nq]` and ∂F/∂θ_s into `dw[nq..]`.
-    fn forces(
+    fn forces<S: JacobianSink>(
         &self,
         t: f64,
         y: &[f64],
         f: &mut [f64],
-        mut jac: Option<(&mut JacobianSink<'_>, &mut [f64])>,
+        mut jac: Option<(&mut S, &mut [f64])>,
     ) {
         let nq = self.nq;
         let (q, v) = (&y[..nq], &y[nq..]);
@@ -862,7 +868,7 @@ impl BearingModel {
     }
 
     fn static_forces(&self, y: &[f64], f: &mut [f64]) {
-        self.forces(0.0, y, f, None);
+        self.forces::<NoJacobian>(0.0, y, f, None);
     }
 
     /// Inner and outer normal loads of each ball at (t, y), N.
@@ -1022,7 +1028,7 @@ impl OdeProblem for BearingModel {
         let nq = self.nq;
         dy[..nq].copy_from_slice(&y[nq..]);
         let (_, acc) = dy.split_at_mut(nq);
-        self.forces(t, y, acc, None);
+        self.forces::<NoJacobian>(t, y, acc, None);
         for i in 0..nq {
             acc[i] *= self.inv_mass[i];
         }
