@@ -22,13 +22,15 @@
 //!
 //! # Performance (`cargo bench --bench sim`, medians of 5 runs, release build)
 //!
-//! Measured on the shared 2-core machine at a load average of about 11, so the wall times are
-//! about 2.5× what one free core gives (the CPU time is printed beside them):
+//! Measured in one run on the shared 2-core machine at a load average of 8–11 (the bench
+//! prints the thread's CPU time beside the wall time):
 //!
-//! - Paper scenario, 116 s, 50 kHz output, outer spall: 3.5 s of wall time; 27 980 steps,
-//!   5 349 rejected, 159 event rejections, 195 420 right-hand sides, 27 980 Jacobians.
-//! - 600 RPM, outer spall, 50 kHz, 1 s: 0.49 simulated seconds per wall second; 46 871 steps,
-//!   13 385 rejected, 922 event rejections, 352 761 right-hand sides, 46 871 Jacobians.
+//! - Paper scenario, 116 s, 50 kHz output, outer spall: 2.29 s of wall time (1.53 s CPU;
+//!   target ≤ 2.5 s); 27 980 steps, 5 349 rejected, 159 event rejections, 195 420 right-hand
+//!   sides, 27 980 Jacobians.
+//! - 600 RPM, outer spall, 50 kHz, 1 s: 1.03 simulated seconds per wall second (1.35 per CPU
+//!   second; target ≥ 1.0); 46 871 steps, 13 385 rejected, 922 event rejections, 352 761
+//!   right-hand sides, 46 871 Jacobians.
 //!
 //! Events (contact open/close, spall edges) are located on the dense output, one rejection
 //! each; the stage systems are solved through the arrowhead structure with fixed-size blocks.
