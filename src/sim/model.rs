@@ -38,7 +38,9 @@
 //!
 //! Per ball: the two contact deflections δ_i, δ_o (spall included), then one window function per
 //! fault and contact it can meet (see [`crate::sim::faults`]). Their sign pattern is the active
-//! set; the integrator never takes a long step across a change of it.
+//! set; the integrator never takes a long step across a change of it. The clamp P ≥ 0 of a
+//! separating, damped contact is not an event: it is continuous in the force, and tracking it
+//! (tried) doubled the rejected steps at 600 RPM.
 //!
 //! ```
 //! use angle_diag::sim::{model::BearingModel, params::SimParams, profile::SpeedProfile};
@@ -83,7 +85,13 @@ pub fn ball_index(j: usize) -> usize {
 
 /// Receives ∂F_i/∂q_j (`velocity` false) or ∂F_i/∂q̇_j (true) contributions: (i, j, value,
 /// velocity).
-type JacobianSink<'a> = dyn FnMut(usize, usize, f64, bool) + 'a;
+/// Generic rather than `dyn`, so that each use is inlined and the right-hand side (no sink)
+/// compiles without the Jacobian code.
+trait JacobianSink: FnMut(usize, usize, f64, bool) {}
+impl<F: FnMut(usize, usize, f64, bool)> JacobianSink for F {}
+
+/// The sink type of a call without a Jacobian.
+type NoJacobian = fn(usize, usize, f64, bool);
 
 /// A fault prepared for evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -462,7 +470,13 @@ impl BearingModel {
     /// derivatives are zero for step edges. Several spalls: the deepest applies.
     fn depth_at(&self, j: usize, race: Race, q: &[f64], shaft_unit: [f64; 2]) -> DepthInfo {
         let mut info = DepthInfo::default();
-        if self.faults.is_empty() {
+        // Most contacts meet no spall at all: skip the geometry for them.
+        let applies = |f: &PreparedFault| match (f.site, race) {
+            (FaultSite::OuterRace, Race::Outer) | (FaultSite::InnerRace, Race::Inner) => true,
+            (FaultSite::Ball, _) => f.ball == j,
+            _ => false,
+        };
+        if !self.faults.iter().any(applies) {
             return info;
         }
         let b = ball_index(j);
@@ -587,12 +601,12 @@ impl BearingModel {
     /// Generalised forces F(t, q, q̇) into `f` (length nq); if `jac` is given, adds
     /// ∂F/∂q into its (row, col) block via `kq(i, j, v)` and ∂F/∂q̇ via `cv(i, j, v)`, and
     /// ∂F/∂ω_s (velocity drive) into `dw[..nq]` and ∂F/∂θ_s into `dw[nq..]`.
-    fn forces(
+    fn forces<S: JacobianSink>(
         &self,
         t: f64,
         y: &[f64],
         f: &mut [f64],
-        mut jac: Option<(&mut JacobianSink<'_>, &mut [f64])>,
+        mut jac: Option<(&mut S, &mut [f64])>,
     ) {
         let nq = self.nq;
         let (q, v) = (&y[..nq], &y[nq..]);
@@ -854,7 +868,7 @@ impl BearingModel {
     }
 
     fn static_forces(&self, y: &[f64], f: &mut [f64]) {
-        self.forces(0.0, y, f, None);
+        self.forces::<NoJacobian>(0.0, y, f, None);
     }
 
     /// Inner and outer normal loads of each ball at (t, y), N.
@@ -1014,7 +1028,7 @@ impl OdeProblem for BearingModel {
         let nq = self.nq;
         dy[..nq].copy_from_slice(&y[nq..]);
         let (_, acc) = dy.split_at_mut(nq);
-        self.forces(t, y, acc, None);
+        self.forces::<NoJacobian>(t, y, acc, None);
         for i in 0..nq {
             acc[i] *= self.inv_mass[i];
         }
@@ -1160,6 +1174,46 @@ mod tests {
         let mut f = vec![0.0; m.positions()];
         m.static_forces(&y, &mut f);
         assert!(f.iter().all(|v| v.abs() < 1e-6), "{f:?}");
+    }
+
+    #[test]
+    fn external_radial_load_adds_to_the_shaft_weight() {
+        // 100 N more, straight down: Harris with F_r = m_s g + 100 N, within 0.5 %.
+        let p = SimParams {
+            external_load_n: [0.0, -100.0],
+            ..SimParams::default()
+        };
+        let m = model(&p, 0.0);
+        let loads = m.ball_loads_n(0.0, &m.static_state());
+        let max = loads.iter().map(|l| l[0]).fold(0.0, f64::max);
+        let harris = harris_max_load(&p, p.shaft_mass_kg * p.gravity_m_s2 + 100.0);
+        assert!(harris > 80.0, "harris {harris}");
+        assert!((max - harris).abs() / harris < 0.005, "{max} vs {harris}");
+        assert!((loads[0][0] - max).abs() < 1e-9, "{loads:?}");
+    }
+
+    #[test]
+    fn depth_is_limited_by_geometry_unless_literal_and_faults_combine() {
+        let mut p = SimParams::default();
+        for site in [FaultSite::OuterRace, FaultSite::InnerRace, FaultSite::Ball] {
+            p.faults.push(Fault::reference(site));
+        }
+        let m = model(&p, 0.0);
+        let f = &m.faults;
+        // The notes (item 3): about 51 µm (outer race), 40 µm (inner race), and 0.71 µm /
+        // 0.56 µm for a ball spall at the inner / outer contact, instead of the paper's 1 mm.
+        assert!((f[0].depth_outer_m - 51e-6).abs() < 2e-6, "{:?}", f[0]);
+        assert!((f[1].depth_inner_m - 40e-6).abs() < 2e-6, "{:?}", f[1]);
+        assert!((f[2].depth_inner_m - 0.71e-6).abs() < 0.03e-6, "{:?}", f[2]);
+        assert!((f[2].depth_outer_m - 0.56e-6).abs() < 0.03e-6, "{:?}", f[2]);
+        // Every fault gets its window functions: N for each race fault, two for the ball.
+        assert_eq!(m.window_events().len(), 2 * p.balls + 2);
+        p.depth_mode = DepthMode::Literal;
+        let m = model(&p, 0.0);
+        assert_eq!(m.faults[0].depth_outer_m, 1e-3);
+        assert_eq!(m.faults[1].depth_inner_m, 1e-3);
+        assert_eq!(m.faults[2].depth_inner_m, 1e-3);
+        assert_eq!(m.faults[2].depth_outer_m, 1e-3);
     }
 
     #[test]
