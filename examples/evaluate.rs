@@ -1,26 +1,59 @@
-//! Randomised evaluation of the diagnosis on synthetic recordings.
+//! Randomised evaluation of the diagnosis on synthetic recordings (issue 4's acceptance set).
 //!
 //! ```sh
+//! scripts/evaluate.sh                       # dev set, 200 cases
 //! cargo run --release --example evaluate -- --set dev --count 200
-//! cargo run --release --example evaluate -- --set heldout --count 400
+//! cargo run --release --example evaluate -- --set dev --case 1007   # one case in detail
 //! ```
 //!
-//! Every case is drawn from a seeded generator: bearing, fault, motion, SNR, resonance,
-//! sample rate, slip, angle sensor. The recording is written as CSV text (with varied column
-//! names and order, some without a time column) and read back with the same `ingest` and
-//! calibration code the CLI uses, then diagnosed with the default settings. The `dev` and
-//! `heldout` sets use disjoint seed ranges; tune only on `dev`.
+//! Every case is drawn from a seeded generator. The recording is written as CSV text (with
+//! varied column names and order, some without a time column) and read back with the same
+//! `ingest` and calibration code the CLI uses, then diagnosed with the default settings. The
+//! `dev` set uses seeds from 1000 and the `heldout` set seeds from 9 000 000; tune only on
+//! `dev`.
 //!
-//! Ground truth comes from the generator's impact list: impacts closer than 15° form one hit
-//! group, a group counts when its strongest impact reaches a third of the strongest overall,
-//! and a faulty case is *identifiable* with two or more groups, *not isolable* with one.
+//! # What is drawn (U uniform)
+//! - bearing: with `--bearings mixed` (the default) the catalogue (every entry equally likely)
+//!   with probability 3/4, the paper's bearing otherwise;
+//! - fault: none with probability 0.2, else outer race, inner race or ball equally likely;
+//!   spall position U 0–360°, width U 1–4° (the paper's 2.9° default lies inside);
+//! - motion, each with probability 1/4, long enough for 1.4–3 × the largest characteristic
+//!   angle (for 5 % of the faulty cases only 0.3–0.8 × the smallest, so that one hit group
+//!   at most is seen; with a narrow or misplaced load zone longer strokes can show one group
+//!   too):
+//!   trapezoidal oscillation (0.5–10 RPM, dwell U 0.5–5 s, ramps up to 20 % of the stroke),
+//!   sinusoidal oscillation (period U 5–40 s), one-way rotation (1–60 RPM, either sign, speed
+//!   variation U 0–50 %, smooth random), start-stop with reversals (1–10 RPM);
+//! - sample rate from {10, 12.8, 20, 25.6, 48, 50, 51.2} kHz; resonance U 1.5–10 kHz (at most
+//!   fs / 2.6), ζ U 0.01–0.06; a second, low mode (U 150–600 Hz) with probability 1/2;
+//! - SNR (peak of the strongest actual hit over the noise RMS) in four levels: 1.5–2 (p 0.15),
+//!   2–4 (0.30), 4–8 (0.30), 8–12 (0.25), uniform within a level;
+//! - slip U 0–3 %, its variation U 0–0.8; load direction 270 ± 20° (p 0.7) or anywhere; load
+//!   zone extent U 0.4–0.8, floor U 0.02–0.15; entry/exit ratio U 0.4–0.7; amplitude jitter
+//!   U 0.05–0.25; speed exponent U 0–1;
+//! - angle channel (each p 1/5): degrees, radians, wrapped degrees, wrapped radians (half of
+//!   the wrapped ones quantised to 4096 counts per turn), potentiometer volts (20–60 °/V,
+//!   noise U 0–0.3°); offset U ±180°;
+//! - disturbances, on healthy and faulty cases alike: spurious impulses with probability 1/2
+//!   (rate U 0–1 /s, peaks U 0–2 × the strongest actual hit), line hum with probability 1/2 (50 or
+//!   60 Hz, 1–5 harmonics, fundamental U 0–2 × the noise RMS).
 //!
-//! Options: `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
-//! paper|catalogue`, `--threads N`, `--verbose` (one line per case).
+//! # Ground truth
+//! From the generator's impact list: impacts closer than 15° form one hit group, a group counts
+//! when its strongest impact reaches a third of the strongest overall, and a faulty case is
+//! *identifiable* with two or more groups, *not isolable* with one.
+//!
+//! # Options
+//! `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
+//! mixed|catalogue|paper`, `--threads N`, `--verbose` (one line per case), `--case SEED` (one
+//! case in detail, `--png PATH` draws its histogram), `--write DIR` (write every case as
+//! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
+//! flags that read it; the CSVs can be large).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use angle_diag::angle::{AngleCalibration, AngleUnit};
 use angle_diag::catalogue;
@@ -28,7 +61,9 @@ use angle_diag::diagnose::{diagnose, DiagnoseConfig};
 use angle_diag::histogram::BandStatistic;
 use angle_diag::ingest::{read_csv, ColumnSpec, IngestConfig, TimeBase};
 use angle_diag::matching::Verdict;
-use angle_diag::synth::{self, AngleChannel, MotionProfile, SpeedModulation, SynthConfig};
+use angle_diag::synth::{
+    self, AngleChannel, MotionProfile, ResonanceMode, SpeedModulation, SynthConfig,
+};
 use angle_diag::{FaultKind, Recording};
 
 /// A small deterministic generator for drawing cases (SplitMix64).
@@ -50,6 +85,9 @@ impl Draw {
     fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
         xs[(self.next() % xs.len() as u64) as usize]
     }
+    fn chance(&mut self, p: f64) -> bool {
+        self.unit() < p
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Debug)]
@@ -59,37 +97,69 @@ enum Truth {
     Healthy,
 }
 
+impl Truth {
+    fn label(self) -> &'static str {
+        match self {
+            Truth::Fault(FaultKind::OuterRace) => "outer race",
+            Truth::Fault(FaultKind::InnerRace) => "inner race",
+            Truth::Fault(FaultKind::Ball) => "ball",
+            Truth::NotIsolable => "not isolable",
+            Truth::Healthy => "healthy",
+        }
+    }
+}
+
+/// Where the bearings of the set come from.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Bearings {
+    /// Catalogue with probability 3/4, the paper's bearing otherwise.
+    Mixed,
+    Catalogue,
+    Paper,
+}
+
 struct Case {
     cfg: SynthConfig,
+    bearing: &'static str,
     motion: &'static str,
     snr_level: &'static str,
     csv_style: usize,
 }
 
-fn draw_case(seed: u64, bearings_from_catalogue: bool) -> Case {
+fn draw_case(seed: u64, bearings: Bearings) -> Case {
     let mut d = Draw(seed.wrapping_mul(0x2545F4914F6CDD1D) ^ 0x5851F42D4C957F2D);
     let mut cfg = SynthConfig {
         seed,
         ..SynthConfig::default()
     };
-    if bearings_from_catalogue {
+    let from_catalogue = match bearings {
+        Bearings::Paper => false,
+        Bearings::Catalogue => true,
+        Bearings::Mixed => d.chance(0.75),
+    };
+    let bearing = if from_catalogue {
         let entries = catalogue::entries();
         let e = &entries[(d.next() % entries.len() as u64) as usize];
         cfg.geometry = e.geometry();
-    }
-    let u = d.unit();
-    cfg.fault = if u < 0.2 {
+        e.name
+    } else {
+        "paper"
+    };
+    cfg.fault = if d.chance(0.2) {
         None
     } else {
         Some(d.pick(&FaultKind::ALL))
     };
     cfg.fault_position_deg = d.range(0.0, 360.0);
+    let ball_spacing_deg = 360.0 / f64::from(cfg.geometry.balls.max(1));
+    cfg.fault_width_deg = d.range(1.0, 4.0).min(0.9 * ball_spacing_deg.min(90.0));
     cfg.cage_start_deg = d.range(0.0, 360.0);
     cfg.faulty_ball = (d.next() % u64::from(cfg.geometry.balls)) as usize;
     let angles = cfg.geometry.characteristic_angles_deg();
     let largest = angles.outer_race.max(angles.inner_race);
-    // Motion: strokes long enough for two groups most of the time, sometimes too short.
-    let short = d.unit() < 0.1;
+    // Strokes long enough for two groups most of the time; for 5 % of the faulty cases too
+    // short for more than one (the load zone makes about as many again not isolable).
+    let short = cfg.fault.is_some() && d.chance(0.05);
     let sweep = if short {
         d.range(0.3, 0.8) * angles.ball.min(angles.inner_race)
     } else {
@@ -128,7 +198,7 @@ fn draw_case(seed: u64, bearings_from_catalogue: bool) -> Case {
             (
                 "oneway",
                 MotionProfile::OneWay {
-                    mean_rpm: if d.unit() < 0.5 { rpm } else { -rpm },
+                    mean_rpm: if d.chance(0.5) { rpm } else { -rpm },
                     variation: d.range(0.0, 0.5),
                     modulation_period_s: d.range(1.0, 10.0),
                     modulation: SpeedModulation::SmoothRandom,
@@ -149,26 +219,62 @@ fn draw_case(seed: u64, bearings_from_catalogue: bool) -> Case {
         }
     };
     cfg.profile = profile;
-    cfg.sample_rate_hz = d.pick(&[10_000.0, 20_000.0, 25_600.0, 50_000.0, 51_200.0]);
-    let nyq_res = cfg.sample_rate_hz / 2.6;
-    cfg.resonance_hz = d.range(1500.0, 10_000.0f64.min(nyq_res));
+    cfg.sample_rate_hz = d.pick(&[
+        10_000.0, 12_800.0, 20_000.0, 25_600.0, 48_000.0, 50_000.0, 51_200.0,
+    ]);
+    cfg.resonance_hz = d.range(1500.0, 10_000.0f64.min(cfg.sample_rate_hz / 2.6));
     cfg.damping_ratio = d.range(0.01, 0.06);
+    cfg.second_mode = if d.chance(0.5) {
+        Some(ResonanceMode {
+            frequency_hz: d.range(150.0, 600.0),
+            damping_ratio: d.range(0.03, 0.12),
+            relative_gain: d.range(0.2, 1.0),
+        })
+    } else {
+        None
+    };
     // Keep recordings within a few million samples.
     cfg.duration_s = duration.clamp(2.0, 4.0e6 / cfg.sample_rate_hz);
-    let (snr_level, snr) = match d.next() % 3 {
-        0 => ("2-4", d.range(2.0, 4.0)),
-        1 => ("4-8", d.range(4.0, 8.0)),
-        _ => ("8-12", d.range(8.0, 12.0)),
+    let u = d.unit();
+    let (snr_level, snr) = if u < 0.15 {
+        ("1.5-2", d.range(1.5, 2.0))
+    } else if u < 0.45 {
+        ("2-4", d.range(2.0, 4.0))
+    } else if u < 0.75 {
+        ("4-8", d.range(4.0, 8.0))
+    } else {
+        ("8-12", d.range(8.0, 12.0))
     };
     cfg.snr = snr;
     cfg.slip = d.range(0.0, 0.03);
-    cfg.angle_channel = match d.next() % 4 {
+    cfg.slip_variation = d.range(0.0, 0.8);
+    cfg.load_direction_deg = if d.chance(0.7) {
+        270.0 + d.range(-20.0, 20.0)
+    } else {
+        d.range(0.0, 360.0)
+    };
+    cfg.load_zone_extent = d.range(0.4, 0.8);
+    cfg.load_floor = d.range(0.02, 0.15);
+    cfg.entry_to_exit_ratio = d.range(0.4, 0.7);
+    cfg.amplitude_jitter = d.range(0.05, 0.25);
+    cfg.impact_speed_exponent = d.range(0.0, 1.0);
+    cfg.angle_channel = match d.next() % 5 {
         0 => AngleChannel::Degrees,
         1 => AngleChannel::Radians,
         2 => AngleChannel::WrappedDegrees,
+        3 => AngleChannel::WrappedRadians,
         _ => AngleChannel::Volts {
             deg_per_volt: d.range(20.0, 60.0),
         },
+    };
+    let wrapped = matches!(
+        cfg.angle_channel,
+        AngleChannel::WrappedDegrees | AngleChannel::WrappedRadians
+    );
+    cfg.angle_quantum_deg = if wrapped && d.chance(0.5) {
+        360.0 / 4096.0
+    } else {
+        0.0
     };
     cfg.angle_offset_deg = d.range(-180.0, 180.0);
     cfg.angle_noise_deg = if matches!(cfg.angle_channel, AngleChannel::Volts { .. }) {
@@ -176,8 +282,21 @@ fn draw_case(seed: u64, bearings_from_catalogue: bool) -> Case {
     } else {
         0.0
     };
+    cfg.spurious_impulses_per_s = if d.chance(0.5) {
+        d.range(0.0, 1.0)
+    } else {
+        0.0
+    };
+    cfg.hum_hz = if d.chance(0.5) { 50.0 } else { 60.0 };
+    cfg.hum_harmonics = 1 + (d.next() % 5) as usize;
+    cfg.hum_amplitude = if d.chance(0.5) {
+        d.range(0.0, 2.0) * cfg.noise_rms
+    } else {
+        0.0
+    };
     Case {
         cfg,
+        bearing,
         motion,
         snr_level,
         csv_style: (d.next() % 3) as usize,
@@ -211,13 +330,21 @@ fn truth(out: &synth::SynthOutput, fault: Option<FaultKind>) -> Truth {
     }
 }
 
-/// Writes the recording as a CSV the way a logger might, then reads it back like the CLI.
-fn round_trip(out: &synth::SynthOutput, case: &Case) -> Result<Recording, String> {
+/// The CSV a logger might write, and how to read it back (as `IngestConfig` and as the CLI's
+/// flags).
+struct CsvCase {
+    text: String,
+    ingest: IngestConfig,
+    calibration: AngleCalibration,
+    cli_flags: String,
+}
+
+fn write_csv(out: &synth::SynthOutput, case: &Case) -> CsvCase {
     let rec = &out.recording;
-    let (unit, k) = match case.cfg.angle_channel {
-        AngleChannel::Degrees | AngleChannel::WrappedDegrees => (AngleUnit::Degrees, None),
-        AngleChannel::Radians | AngleChannel::WrappedRadians => (AngleUnit::Radians, None),
-        AngleChannel::Volts { deg_per_volt } => (AngleUnit::Volts, Some(deg_per_volt)),
+    let (unit, k, unit_flag) = match case.cfg.angle_channel {
+        AngleChannel::Degrees | AngleChannel::WrappedDegrees => (AngleUnit::Degrees, None, "deg"),
+        AngleChannel::Radians | AngleChannel::WrappedRadians => (AngleUnit::Radians, None, "rad"),
+        AngleChannel::Volts { deg_per_volt } => (AngleUnit::Volts, Some(deg_per_volt), "volt"),
     };
     let mut s = String::with_capacity(rec.len() * 32);
     let (header, with_time) = match case.csv_style {
@@ -257,13 +384,41 @@ fn round_trip(out: &synth::SynthOutput, case: &Case) -> Result<Recording, String
         },
         ..IngestConfig::default()
     };
-    let raw = read_csv(s.as_bytes(), Path::new("case.csv"), &ingest).map_err(|e| e.to_string())?;
-    let cal = AngleCalibration {
-        unit,
-        deg_per_volt: k,
-        offset_deg: case.cfg.angle_offset_deg,
+    let columns = match case.csv_style {
+        0 => "--time-col time_s --accel-col accel_y_m_s2 --angle-col 2".to_string(),
+        1 => "--time-col 1 --accel-col 'Acc Y [g]' --angle-col 'Angle [raw]'".to_string(),
+        _ => format!(
+            "--sample-rate {} --accel-col 0 --angle-col angle",
+            rec.sample_rate_hz
+        ),
     };
-    let angle = cal.apply(&raw.angle_raw).map_err(|e| e.to_string())?;
+    let mut cli_flags = format!(
+        "{columns} --angle-unit {unit_flag} --angle-offset={}",
+        case.cfg.angle_offset_deg
+    );
+    if let Some(k) = k {
+        let _ = write!(cli_flags, " --deg-per-volt {k}");
+    }
+    CsvCase {
+        text: s,
+        ingest,
+        calibration: AngleCalibration {
+            unit,
+            deg_per_volt: k,
+            offset_deg: case.cfg.angle_offset_deg,
+        },
+        cli_flags,
+    }
+}
+
+/// Reads the CSV back like the CLI.
+fn read_back(csv: &CsvCase) -> Result<Recording, String> {
+    let raw = read_csv(csv.text.as_bytes(), Path::new("case.csv"), &csv.ingest)
+        .map_err(|e| e.to_string())?;
+    let angle = csv
+        .calibration
+        .apply(&raw.angle_raw)
+        .map_err(|e| e.to_string())?;
     Ok(Recording {
         sample_rate_hz: raw.sample_rate_hz,
         time_s: raw.time_s,
@@ -272,30 +427,74 @@ fn round_trip(out: &synth::SynthOutput, case: &Case) -> Result<Recording, String
     })
 }
 
+fn impacts_csv(out: &synth::SynthOutput) -> String {
+    let mut s = String::from("time_s,shaft_angle_deg,ball,race,edge,amplitude\n");
+    for h in &out.impacts {
+        let _ = writeln!(
+            s,
+            "{:.7},{:.4},{},{:?},{:?},{:.4}",
+            h.time_s, h.shaft_angle_deg, h.ball, h.race, h.edge, h.amplitude
+        );
+    }
+    s
+}
+
 struct Outcome {
     truth: Truth,
     verdict: Result<Verdict, String>,
     motion: &'static str,
     snr_level: &'static str,
     line: String,
+    index_row: String,
 }
 
 /// Generates the case so that its strongest actual hit has the drawn SNR (impulse peak over
 /// noise RMS): a spall outside the load zone hits weakly, and the drawn SNR must describe the
 /// recording, not a full-load hit that never happens.
+///
+/// A start-stop draw can stand still for a whole short recording; such a draw is redrawn
+/// (with another seed of the generator's random streams), since "the shaft never moves" is an
+/// input error, not a diagnosis case.
 fn generate(case: &mut Case) -> Result<synth::SynthOutput, synth::SynthError> {
-    let out = synth::generate(&case.cfg)?;
+    let mut out = synth::generate(&case.cfg)?;
+    for _ in 0..8 {
+        let a = &out.recording.shaft_angle_deg;
+        let (lo, hi) = a
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        if hi - lo >= 10.0 {
+            break;
+        }
+        case.cfg.seed = case.cfg.seed.wrapping_add(1 << 32);
+        out = synth::generate(&case.cfg)?;
+    }
     let strongest = out.impacts.iter().map(|h| h.amplitude).fold(0.0, f64::max);
     if strongest <= 0.0 {
         return Ok(out);
     }
     let wanted = case.cfg.snr * case.cfg.noise_rms;
+    let drawn_snr = case.cfg.snr;
     case.cfg.snr *= wanted / strongest;
+    // Spurious impulses up to twice the strongest actual hit, not twice a full-load hit that
+    // may never happen (the generator scales them by the full-load peak).
+    case.cfg.spurious_peak_ratio = 2.0 * drawn_snr / case.cfg.snr;
     synth::generate(&case.cfg)
 }
 
-fn run_case(seed: u64, catalogue_bearings: bool, statistic: BandStatistic) -> Outcome {
-    let mut case = draw_case(seed, catalogue_bearings);
+fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), String> {
+    let path = dir.join(name);
+    std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn run_case(
+    seed: u64,
+    bearings: Bearings,
+    statistic: BandStatistic,
+    write_dir: Option<&Path>,
+) -> Outcome {
+    let mut case = draw_case(seed, bearings);
     let drawn_snr = case.cfg.snr;
     let out = match generate(&mut case) {
         Ok(o) => o,
@@ -306,27 +505,65 @@ fn run_case(seed: u64, catalogue_bearings: bool, statistic: BandStatistic) -> Ou
                 motion: case.motion,
                 snr_level: case.snr_level,
                 line: format!("seed {seed}: synth error {e}"),
+                index_row: String::new(),
             }
         }
     };
     let t = truth(&out, case.cfg.fault);
-    let verdict = round_trip(&out, &case).and_then(|rec| {
+    let csv = write_csv(&out, &case);
+    let mut verdict = read_back(&csv).and_then(|rec| {
         let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
         cfg.histogram.statistic = statistic;
         diagnose(&rec, &cfg)
             .map(|d| d.verdict)
             .map_err(|e| e.to_string())
     });
+    if let Some(dir) = write_dir {
+        let written = write_file(dir, &format!("{seed}.csv"), &csv.text)
+            .and_then(|()| write_file(dir, &format!("{seed}-impacts.csv"), &impacts_csv(&out)));
+        if let Err(e) = written {
+            verdict = Err(e);
+        }
+    }
+    let extras = format!(
+        "{}{}",
+        if case.cfg.spurious_impulses_per_s > 0.0 {
+            format!(" spur {:.2}/s", case.cfg.spurious_impulses_per_s)
+        } else {
+            String::new()
+        },
+        if case.cfg.hum_amplitude > 0.0 {
+            format!(" hum {:.1}", case.cfg.hum_amplitude)
+        } else {
+            String::new()
+        }
+    );
     let line = format!(
-        "seed {seed:>7} {:<9} snr {:>5.2} (full load {:>6.1}) res {:>5.0} Hz fs {:>5.0} slip {:.3} truth {:<22} verdict {:?}",
+        "seed {seed:>7} {:<9} {:<8} snr {:>5.2} (full load {:>6.1}) res {:>5.0} Hz fs {:>5.0} slip {:.3}{extras} truth {:<12} verdict {:?}",
         case.motion,
+        case.bearing,
         drawn_snr,
         case.cfg.snr,
         case.cfg.resonance_hz,
         case.cfg.sample_rate_hz,
         case.cfg.slip,
-        format!("{t:?}"),
+        t.label(),
         verdict
+    );
+    let index_row = format!(
+        "{seed},{},{},{},{},{:.3},{:.0},{:.0},{:.4},{:.3},{:.2},\"{seed}.csv --bearing {} {}\"",
+        case.bearing,
+        t.label(),
+        case.motion,
+        case.snr_level,
+        drawn_snr,
+        case.cfg.resonance_hz,
+        case.cfg.sample_rate_hz,
+        case.cfg.slip,
+        case.cfg.spurious_impulses_per_s,
+        case.cfg.hum_amplitude,
+        case.bearing,
+        csv.cli_flags.replace('\'', "")
     );
     Outcome {
         truth: t,
@@ -334,6 +571,7 @@ fn run_case(seed: u64, catalogue_bearings: bool, statistic: BandStatistic) -> Ou
         motion: case.motion,
         snr_level: case.snr_level,
         line,
+        index_row,
     }
 }
 
@@ -397,7 +635,7 @@ impl Tally {
             }
         };
         format!(
-            "| {name:<12} | {:>4} | {} ({:>3}) | {} ({:>3}) | {} ({:>3}) | {} ({:>3}) | {:>3} |",
+            "| {name:<17} | {:>4} | {} ({:>3}) | {} ({:>3}) | {} ({:>3}) | {} ({:>3}) | {:>3} |",
             self.ident + self.healthy + self.not_isolable + self.errors,
             r(self.isolated, self.ident),
             self.ident,
@@ -412,6 +650,14 @@ impl Tally {
     }
 }
 
+const VERDICTS: [Verdict; 5] = [
+    Verdict::OuterRace,
+    Verdict::InnerRace,
+    Verdict::Ball,
+    Verdict::Unidentified,
+    Verdict::None,
+];
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let get = |name: &str| {
@@ -423,7 +669,15 @@ fn main() {
     let count: u64 = get("--count").and_then(|s| s.parse().ok()).unwrap_or(100);
     let threads: usize = get("--threads").and_then(|s| s.parse().ok()).unwrap_or(2);
     let verbose = args.iter().any(|a| a == "--verbose");
-    let catalogue_bearings = get("--bearings").as_deref() == Some("catalogue");
+    let bearings = match get("--bearings").as_deref() {
+        None | Some("mixed") => Bearings::Mixed,
+        Some("catalogue") => Bearings::Catalogue,
+        Some("paper") => Bearings::Paper,
+        Some(other) => {
+            eprintln!("unknown --bearings {other}: expected mixed, catalogue or paper");
+            std::process::exit(2);
+        }
+    };
     let statistic = match get("--statistic").as_deref() {
         Some("mean") => BandStatistic::Mean,
         Some("rms") => BandStatistic::Rms,
@@ -442,18 +696,31 @@ fn main() {
             std::process::exit(2);
         }
     };
+    let write_dir = get("--write").map(PathBuf::from);
+    if let Some(dir) = &write_dir {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!("{}: cannot create: {e}", dir.display());
+            std::process::exit(2);
+        }
+    }
     if let Some(seed) = get("--case").and_then(|s| s.parse::<u64>().ok()) {
-        let mut case = draw_case(seed, catalogue_bearings);
-        println!("{:#?}", case.cfg.profile);
+        let mut case = draw_case(seed, bearings);
+        println!("bearing {}; {:#?}", case.bearing, case.cfg);
         let out = generate(&mut case).expect("synth");
-        println!("truth {:?}; impacts:", truth(&out, case.cfg.fault));
+        println!(
+            "truth {:?}; {} impacts, {} spurious; first impacts:",
+            truth(&out, case.cfg.fault),
+            out.impacts.len(),
+            out.spurious.len()
+        );
         for h in out.impacts.iter().take(40) {
             println!(
                 "  t {:8.3} angle {:8.2} {:?} {:?} amp {:.2}",
                 h.time_s, h.shaft_angle_deg, h.race, h.edge, h.amplitude
             );
         }
-        let rec = round_trip(&out, &case).expect("round trip");
+        let csv = write_csv(&out, &case);
+        let rec = read_back(&csv).expect("round trip");
         let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
         cfg.histogram.statistic = statistic;
         let d = diagnose(&rec, &cfg).expect("diagnose");
@@ -475,6 +742,7 @@ fn main() {
         }
         return;
     }
+    let started = Instant::now();
     let seeds: Vec<u64> = (0..count).map(|i| base + i).collect();
     let mut outcomes: Vec<(u64, Outcome)> = Vec::new();
     std::thread::scope(|s| {
@@ -482,9 +750,10 @@ fn main() {
         let handles: Vec<_> = chunks
             .into_iter()
             .map(|c| {
+                let dir = write_dir.as_deref();
                 s.spawn(move || {
                     c.iter()
-                        .map(|&seed| (seed, run_case(seed, catalogue_bearings, statistic)))
+                        .map(|&seed| (seed, run_case(seed, bearings, statistic, dir)))
                         .collect::<Vec<_>>()
                 })
             })
@@ -494,32 +763,73 @@ fn main() {
         }
     });
     outcomes.sort_by_key(|(s, _)| *s);
+    if let Some(dir) = &write_dir {
+        let mut index = String::from(
+            "seed,bearing,truth,motion,snr_level,snr,resonance_hz,sample_rate_hz,slip,spurious_per_s,hum_amplitude,diagnose_args\n",
+        );
+        for (_, o) in &outcomes {
+            index += &o.index_row;
+            index += "\n";
+        }
+        if let Err(e) = write_file(dir, "cases.csv", &index) {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    }
     let mut all = Tally::default();
+    let mut by_truth: BTreeMap<Truth, Tally> = BTreeMap::new();
     let mut by_motion: BTreeMap<&str, Tally> = BTreeMap::new();
     let mut by_snr: BTreeMap<&str, Tally> = BTreeMap::new();
+    let mut confusion: BTreeMap<Truth, [usize; 6]> = BTreeMap::new();
     for (_, o) in &outcomes {
         if verbose {
             println!("{}", o.line);
         }
         all.add(o);
+        by_truth.entry(o.truth).or_default().add(o);
         by_motion.entry(o.motion).or_default().add(o);
         by_snr.entry(o.snr_level).or_default().add(o);
+        let col = match &o.verdict {
+            Ok(v) => VERDICTS.iter().position(|x| x == v).unwrap_or(5),
+            Err(_) => 5,
+        };
+        confusion.entry(o.truth).or_default()[col] += 1;
     }
     println!(
-        "set {set}, {count} cases, statistic {statistic:?}, bearings {}",
-        if catalogue_bearings {
-            "catalogue"
-        } else {
-            "paper"
-        }
+        "set {set}, {count} cases, statistic {statistic:?}, bearings {bearings:?}, {:.0} s",
+        started.elapsed().as_secs_f64()
     );
-    println!("| subset       |    n | isolation (n) | detection (n) | false alarm (n) | unidentified when not isolable (n) | errors |");
+    println!("| subset            |    n | isolation (n) | detection (n) | false alarm (n) | unidentified when not isolable (n) | errors |");
     println!("|---|---|---|---|---|---|---|");
     println!("{}", all.row("all"));
+    for (k, t) in &by_truth {
+        println!("{}", t.row(&format!("truth {}", k.label())));
+    }
     for (k, t) in &by_motion {
         println!("{}", t.row(k));
     }
+    // Levels in increasing order (the map sorts "1.5-2" < "2-4" < "4-8" < "8-12" already).
     for (k, t) in &by_snr {
         println!("{}", t.row(&format!("SNR {k}")));
+    }
+    println!();
+    println!("| truth \\ verdict | outer race | inner race | ball | unidentified | none | error |");
+    println!("|---|---|---|---|---|---|---|");
+    for (k, row) in &confusion {
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            k.label(),
+            row[0],
+            row[1],
+            row[2],
+            row[3],
+            row[4],
+            row[5]
+        );
+    }
+    for (seed, o) in &outcomes {
+        if let Err(e) = &o.verdict {
+            println!("error, seed {seed}: {e}");
+        }
     }
 }

@@ -76,7 +76,7 @@
 //!
 //! **Disturbances.** White Gaussian noise of RMS `noise_rms`; spurious impulses as a Poisson
 //! process of rate `spurious_impulses_per_s` with the same kernel, random polarity and a uniform
-//! peak in [0, 2] × the full-load hit; line hum Σ_k (A_h / k) sin(2π k f_h t + φ_k), k = 1 ..
+//! peak in [0, `spurious_peak_ratio`] (default 2) × the full-load hit; line hum Σ_k (A_h / k) sin(2π k f_h t + φ_k), k = 1 ..
 //! `hum_harmonics`, with random phases.
 //!
 //! **Angle sensor.** [`Recording::shaft_angle_deg`] is the true, unwrapped, noise-free θs in
@@ -300,6 +300,9 @@ pub struct SynthConfig {
     pub angle_quantum_deg: f64,
     /// Mean rate of spurious impulses, per second (≥ 0). Default: 0.
     pub spurious_impulses_per_s: f64,
+    /// Largest peak of a spurious impulse over the full-load hit peak (≥ 0): peaks are uniform
+    /// in [0, this] × the full-load hit. Default: 2.
+    pub spurious_peak_ratio: f64,
     /// Line frequency of the hum, Hz (> 0 when the hum is on; harmonics below Nyquist).
     /// Default: 50.
     pub hum_hz: f64,
@@ -353,6 +356,7 @@ impl Default for SynthConfig {
             angle_noise_deg: 0.0,
             angle_quantum_deg: 0.0,
             spurious_impulses_per_s: 0.0,
+            spurious_peak_ratio: 2.0,
             hum_hz: 50.0,
             hum_amplitude: 0.0,
             hum_harmonics: 3,
@@ -543,6 +547,7 @@ impl SynthConfig {
             ("angle_noise_deg", self.angle_noise_deg),
             ("angle_quantum_deg", self.angle_quantum_deg),
             ("spurious_impulses_per_s", self.spurious_impulses_per_s),
+            ("spurious_peak_ratio", self.spurious_peak_ratio),
             ("hum_amplitude", self.hum_amplitude),
         ] {
             check(v.is_finite() && v >= 0.0, name, v, "a finite number ≥ 0")?;
@@ -931,7 +936,7 @@ fn draw_spurious(cfg: &SynthConfig, full_amplitude: f64) -> Vec<SpuriousImpulse>
         let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
         out.push(SpuriousImpulse {
             time_s: t,
-            amplitude: sign * full_amplitude * rng.random_range(0.0..=2.0),
+            amplitude: sign * full_amplitude * rng.random_range(0.0..=cfg.spurious_peak_ratio),
         });
     }
 }

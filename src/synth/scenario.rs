@@ -200,6 +200,7 @@ pub fn random_scenario(base: &SynthConfig, seed: u64) -> SynthConfig {
         angle_noise_deg: r.random_range(0.0..=0.2),
         angle_quantum_deg,
         spurious_impulses_per_s,
+        spurious_peak_ratio: 2.0,
         hum_hz,
         hum_amplitude,
         hum_harmonics,

@@ -561,6 +561,17 @@ fn spurious_impulses_and_hum_are_as_configured() {
     assert!(out.spurious.windows(2).all(|w| w[0].time_s <= w[1].time_s));
     assert!(out.spurious.iter().any(|s| s.amplitude < 0.0));
     assert!(out.impacts.is_empty());
+    // The peak ratio scales every impulse and keeps their times (same random draws).
+    let small = generate(&SynthConfig {
+        spurious_peak_ratio: 0.5,
+        ..cfg.clone()
+    })
+    .unwrap();
+    assert_eq!(small.spurious.len(), out.spurious.len());
+    for (a, b) in small.spurious.iter().zip(&out.spurious) {
+        assert_eq!(a.time_s, b.time_s);
+        assert!((a.amplitude - 0.25 * b.amplitude).abs() <= 1e-12 * b.amplitude.abs());
+    }
 
     let quiet = SynthConfig {
         spurious_impulses_per_s: 0.0,
