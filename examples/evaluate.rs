@@ -45,7 +45,8 @@
 //!
 //! # Options
 //! `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
-//! mixed|catalogue|paper`, `--threads N`, `--verbose` (one line per case), `--case SEED` (one
+//! mixed|catalogue|paper`, `--threads N`, `--direction-z Z` (the peak stage's cross-direction consistency threshold;
+//! `-inf` turns it off), `--verbose` (one line per case), `--case SEED` (one
 //! case in detail, `--png PATH` draws its histogram), `--write DIR` (write every case as
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
 //! flags that read it; the CSVs can be large).
@@ -65,6 +66,20 @@ use angle_diag::synth::{
     self, AngleChannel, MotionProfile, ResonanceMode, SpeedModulation, SynthConfig,
 };
 use angle_diag::{FaultKind, Recording};
+
+/// `--direction-z`: overrides [`angle_diag::peaks::PeakConfig::direction_consistency_z`].
+static DIRECTION_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+
+/// The diagnosis settings of every case: the defaults, with the `--statistic` and
+/// `--direction-z` overrides.
+fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
+    let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
+    cfg.histogram.statistic = statistic;
+    if let Some(&z) = DIRECTION_Z.get() {
+        cfg.peaks.direction_consistency_z = z;
+    }
+    cfg
+}
 
 /// A small deterministic generator for drawing cases (SplitMix64).
 struct Draw(u64);
@@ -512,9 +527,7 @@ fn run_case(
     let t = truth(&out, case.cfg.fault);
     let csv = write_csv(&out, &case);
     let mut verdict = read_back(&csv).and_then(|rec| {
-        let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
-        cfg.histogram.statistic = statistic;
-        diagnose(&rec, &cfg)
+        diagnose(&rec, &diagnose_config(&case, statistic))
             .map(|d| d.verdict)
             .map_err(|e| e.to_string())
     });
@@ -696,6 +709,9 @@ fn main() {
             std::process::exit(2);
         }
     };
+    if let Some(z) = get("--direction-z").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = DIRECTION_Z.set(z);
+    }
     let write_dir = get("--write").map(PathBuf::from);
     if let Some(dir) = &write_dir {
         if let Err(e) = std::fs::create_dir_all(dir) {
@@ -721,9 +737,7 @@ fn main() {
         }
         let csv = write_csv(&out, &case);
         let rec = read_back(&csv).expect("round trip");
-        let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
-        cfg.histogram.statistic = statistic;
-        let d = diagnose(&rec, &cfg).expect("diagnose");
+        let d = diagnose(&rec, &diagnose_config(&case, statistic)).expect("diagnose");
         println!("{}", angle_diag::report::text(&d, None));
         if let Some(png) = get("--png") {
             let fig = angle_diag::plot::HistogramFigure {

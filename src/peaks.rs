@@ -32,6 +32,26 @@
 //! the robust scale is almost zero and every ripple would be "significant"; no engineer would
 //! act on a group a few percent above the floor.
 //!
+//! # Consistency across directions
+//! A fault hit recurs at the same shaft angle on every pass over its spall, in both
+//! directions of an oscillating stroke (entry and exit swap roles, so their heights differ, but
+//! both edges are struck each way). A spurious impulse (a knock, a tool, an electrical spike)
+//! happens once, during one pass, so it raises the histogram of one direction only, and the
+//! pass-peak average does not dilute it much when a band has few passes. So, where both
+//! directions cover a group, each direction's histogram ([`AngleHistogram::by_direction`]) is
+//! standardised like the combined one (running-median baseline, √terms weighting, median/MAD
+//! scale; a direction's terms are taken as the band's terms in proportion to its samples), and
+//! a significant peak is kept only if each direction reaches
+//! [`PeakConfig::direction_consistency_z`] (default 2) within its band ± 1 (the ± 1 allows for
+//! slip moving a hit between passes). The check is per peak, before grouping: a group
+//! spanning several bands would give noise more chances to pass it. Under noise alone a
+//! direction reaches z = 2 in three bands with probability about 0.07, so most peaks made by
+//! a single impulse are dropped, while a real peak, whose combined z is above the threshold
+//! (4–6), typically shows z ≈ 3 or more in each direction.
+//! Recordings with one direction only (one-way rotation) are not checked: every band is
+//! passed once there, and the spacing test of [`crate::matching`] has to tell a comb of hits
+//! from scattered impulses.
+//!
 //! # Groups
 //! A spall gives two hits close together, the entry and the exit (paper Fig. 17: bands 27 and
 //! 33). Peaks closer than [`PeakConfig::merge_deg`] are merged into one group. A group's centre
@@ -63,6 +83,11 @@ pub struct PeakConfig {
     pub z_margin: f64,
     /// Least rise above the local baseline, as a fraction of the largest band. Default 0.05.
     pub min_prominence: f64,
+    /// Cross-direction consistency: where both directions cover a peak's band, each
+    /// direction's own histogram must reach this robust z within ± 1 band of it, or the peak
+    /// is dropped as a one-off impulse (see the module docs). `f64::NEG_INFINITY` turns the
+    /// check off. Default 2.0.
+    pub direction_consistency_z: f64,
 }
 
 impl Default for PeakConfig {
@@ -74,6 +99,7 @@ impl Default for PeakConfig {
             baseline_window_deg: 30.0,
             z_margin: 0.5,
             min_prominence: 0.05,
+            direction_consistency_z: 2.0,
         }
     }
 }
@@ -272,6 +298,92 @@ fn median(v: &mut [f64]) -> f64 {
     *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
 }
 
+/// Robust z-scores of one direction's histogram (row `row` of
+/// [`AngleHistogram::by_direction`]), `None` where that direction does not cover the band
+/// well enough to test it. Standardised as the combined histogram is in [`find`].
+fn direction_z(h: &AngleHistogram, row: usize, cfg: &PeakConfig, half: usize) -> Vec<Option<f64>> {
+    let n = h.len();
+    let counts: Vec<u64> = (0..n).map(|k| h.counts_by_direction[[row, k]]).collect();
+    let mut covered: Vec<f64> = counts
+        .iter()
+        .filter(|&&c| c > 0)
+        .map(|&c| c as f64)
+        .collect();
+    let mut out = vec![None; n];
+    if covered.is_empty() {
+        return out;
+    }
+    let min_count = (cfg.min_coverage_fraction * median(&mut covered)).max(1.0);
+    let tested: Vec<usize> = (0..n).filter(|&k| counts[k] as f64 >= min_count).collect();
+    // Fewer bands than a baseline window: no robust scale to speak of.
+    if tested.len() < 7 {
+        return out;
+    }
+    let value = |k: usize| {
+        let v = h.by_direction[[row, k]];
+        match h.statistic {
+            BandStatistic::PassPeak => v * v,
+            _ => v,
+        }
+    };
+    let terms = |k: usize| {
+        if h.counts[k] == 0 {
+            0.0
+        } else {
+            h.terms[k] * counts[k] as f64 / h.counts[k] as f64
+        }
+    };
+    let mut window: Vec<f64> = Vec::with_capacity(2 * half + 1);
+    let u: Vec<f64> = tested
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| {
+            window.clear();
+            let a = i.saturating_sub(half);
+            let b = (i + half + 1).min(tested.len());
+            window.extend(tested[a..b].iter().map(|&j| value(j)));
+            (value(k) - median(&mut window)) * terms(k).sqrt()
+        })
+        .collect();
+    let u_med = median(&mut u.clone());
+    let mut dev: Vec<f64> = u.iter().map(|x| (x - u_med).abs()).collect();
+    let u_max = u.iter().cloned().fold(0.0, f64::max);
+    let scale = (1.4826 * median(&mut dev)).max(1e-3 * (u_max - u_med));
+    if scale > 0.0 {
+        for (i, &k) in tested.iter().enumerate() {
+            out[k] = Some((u[i] - u_med) / scale);
+        }
+    }
+    out
+}
+
+/// True when every direction that covers the bands `first_band ..= last_band` (± 1) reaches
+/// `z_min` there.
+fn consistent_across_directions(
+    first_band: usize,
+    last_band: usize,
+    rows: &[Vec<Option<f64>>; 2],
+    z_min: f64,
+) -> bool {
+    let n = rows[0].len();
+    let lo = first_band.saturating_sub(1);
+    let hi = (last_band + 1).min(n.saturating_sub(1));
+    let best: Vec<Option<f64>> = rows
+        .iter()
+        .map(|r| {
+            r[lo..=hi]
+                .iter()
+                .flatten()
+                .cloned()
+                .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
+        })
+        .collect();
+    match (best[0], best[1]) {
+        (Some(a), Some(b)) => a >= z_min && b >= z_min,
+        _ => true,
+    }
+}
+
 /// Finds significant peaks and groups them.
 pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     let n = h.len();
@@ -358,8 +470,19 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
         BandStatistic::PassPeak => baseline[k].max(0.0).sqrt(),
         _ => baseline[k],
     };
+    let check_directions = cfg.direction_consistency_z > f64::NEG_INFINITY;
+    let rows = if check_directions {
+        [direction_z(h, 0, cfg, half), direction_z(h, 1, cfg, half)]
+    } else {
+        [Vec::new(), Vec::new()]
+    };
     for &k in &tested {
         if z[k] <= band_threshold[k] || h.normalised[k] - baseline_amplitude(k) < cfg.min_prominence
+        {
+            continue;
+        }
+        if check_directions
+            && !consistent_across_directions(k, k, &rows, cfg.direction_consistency_z)
         {
             continue;
         }
@@ -437,7 +560,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::angle::Direction;
+    use crate::angle::{Direction, Pass};
     use crate::histogram::{build, HistogramConfig};
 
     fn noisy_hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
@@ -516,6 +639,87 @@ mod tests {
         assert!((a.groups[0].width_deg - 6.0).abs() < 1e-9);
         assert!((a.groups[1].angle_deg - a.groups[0].angle_deg - 102.0).abs() < 1e-9);
         assert_eq!(a.groups[0].peaks.len(), 2);
+    }
+
+    /// Four passes over 0–200° (forward, reverse, forward, reverse), 100 samples per degree of
+    /// uniform noise in [0, 1); a hit of `hit` at 50.5° on every pass, and a one-off impulse of
+    /// `spike` at 120.5° during the first pass only.
+    fn oscillating_hist(hit: f64, spike: f64, seed: u64) -> AngleHistogram {
+        let mut state = seed;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let per_pass = 20_000;
+        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
+        for p in 0..4 {
+            let forward = p % 2 == 0;
+            let start = angle.len();
+            for i in 0..per_pass {
+                let a = i as f64 * 200.0 / per_pass as f64;
+                let a = if forward { a } else { 200.0 - a };
+                let mut x = next();
+                if (a - 50.5).abs() < 0.02 {
+                    x += hit;
+                }
+                if p == 0 && (a - 120.5).abs() < 0.02 {
+                    x += spike;
+                }
+                angle.push(a);
+                amp.push(x);
+                dir.push(if forward {
+                    Direction::Forward
+                } else {
+                    Direction::Reverse
+                });
+            }
+            passes.push(Pass {
+                start,
+                end: angle.len(),
+                direction: dir[start],
+                start_deg: angle[start],
+                end_deg: angle[angle.len() - 1],
+            });
+        }
+        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+    }
+
+    #[test]
+    fn a_one_off_impulse_is_dropped_and_a_recurring_hit_kept() {
+        for seed in 1..6 {
+            let h = oscillating_hist(2.0, 6.0, seed);
+            let off = PeakConfig {
+                direction_consistency_z: f64::NEG_INFINITY,
+                ..PeakConfig::default()
+            };
+            // Without the check both bumps are significant groups: the test can fail.
+            let all = find(&h, &off);
+            let at = |a: &PeakAnalysis, deg: f64| {
+                a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0)
+            };
+            assert!(
+                at(&all, 50.5) && at(&all, 120.5),
+                "{seed}: {:?}",
+                all.groups
+            );
+            let checked = find(&h, &PeakConfig::default());
+            assert!(at(&checked, 50.5), "{seed}: {:?}", checked.groups);
+            assert!(!at(&checked, 120.5), "{seed}: {:?}", checked.groups);
+            assert!(checked
+                .peaks
+                .iter()
+                .all(|p| (p.angle_deg - 120.5).abs() > 1.0));
+        }
+    }
+
+    #[test]
+    fn one_direction_only_is_not_checked() {
+        // One-way data: the check has nothing to compare and keeps the group.
+        let h = noisy_hist(&[(80.5, 0.6)], 9);
+        let a = find(&h, &PeakConfig::default());
+        assert!(a.groups.iter().any(|g| (g.angle_deg - 80.5).abs() < 1.0));
     }
 
     #[test]
