@@ -317,7 +317,13 @@ mod tests {
         // A spall hit at 40.5° on both strokes; an impulse at 200.5° on the forward stroke only,
         // made strong enough to be significant.
         let h = two_pass_hist(&[(40.5, 6.0, 0), (40.5, 6.0, 1), (200.5, 12.0, 0)], 11);
-        let p = find(&h, &PeakConfig::default());
+        // The peak finder's own direction check would drop the one-off impulse; here it must
+        // survive so that its confidence can be compared.
+        let no_direction_check = PeakConfig {
+            direction_consistency_z: f64::NEG_INFINITY,
+            ..PeakConfig::default()
+        };
+        let p = find(&h, &no_direction_check);
         let c = groups(&h, &p, &ConfidenceConfig::default());
         let at = |deg: f64| {
             p.groups
