@@ -10,6 +10,7 @@ use std::fs::File;
 use std::io::{self, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::mpsc;
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -18,13 +19,14 @@ use angle_diag::amplitude::AmplitudeKind;
 use angle_diag::angle::{AngleCalibration, AngleUnit};
 use angle_diag::bearing::BearingGeometry;
 use angle_diag::catalogue;
-use angle_diag::diagnose::{diagnose, BandChoice, DiagnoseConfig};
+use angle_diag::diagnose::{BandChoice, DiagnoseConfig, Diagnosis};
 use angle_diag::histogram::BandStatistic;
-use angle_diag::ingest::{read_csv, ColumnSpec, IngestConfig, TimeBase};
+use angle_diag::ingest::{ColumnSpec, CsvReader, IngestConfig, RawChunk, TimeBase};
 use angle_diag::matching::Verdict;
 use angle_diag::plot::{band_png, histogram_png, BandFigure, HistogramFigure};
 use angle_diag::report;
-use angle_diag::Recording;
+use angle_diag::stream::{StreamConfig, StreamDiagnoser};
+use angle_diag::IngestError;
 
 #[path = "cli/io.rs"]
 mod cliio;
@@ -234,9 +236,9 @@ fn parse_band(s: &str) -> Result<BandChoice> {
     })
 }
 
-fn open_input(path: &Path) -> Result<Box<dyn Read>> {
+fn open_input(path: &Path) -> Result<Box<dyn Read + Send>> {
     if path.as_os_str() == "-" {
-        return Ok(Box::new(io::stdin().lock()));
+        return Ok(Box::new(BufReader::with_capacity(1 << 20, io::stdin())));
     }
     let f = File::open(path).map_err(|e| angle_diag::IngestError::Io {
         path: path.to_path_buf(),
@@ -291,15 +293,8 @@ fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
         }
     }
 
-    let raw = read_csv(open_input(&a.file)?, &a.file, &ingest)?;
-    let shaft_angle_deg = calibration.apply(&raw.angle_raw)?;
-    let rec = Recording {
-        sample_rate_hz: raw.sample_rate_hz,
-        time_s: raw.time_s,
-        accel: raw.accel,
-        shaft_angle_deg,
-    };
-    let d = diagnose(&rec, &cfg).with_context(|| format!("{}", a.file.display()))?;
+    let d = diagnose_streaming(&a.file, &ingest, &calibration, &cfg)
+        .with_context(|| format!("{}", a.file.display()))?;
     let name = a.file.display().to_string();
 
     if let Some(p) = &a.png {
@@ -350,6 +345,76 @@ fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
+    })
+}
+
+/// Rows per chunk handed from the parser thread to the diagnosis.
+const CHUNK_ROWS: usize = 1 << 16;
+
+/// Diagnoses a CSV in bounded memory: one thread parses chunks of rows, the calling thread
+/// runs them through [`StreamDiagnoser`], so parsing and filtering overlap on two cores.
+fn diagnose_streaming(
+    path: &Path,
+    ingest: &IngestConfig,
+    calibration: &AngleCalibration,
+    cfg: &DiagnoseConfig,
+) -> Result<Diagnosis> {
+    let mut reader = CsvReader::new(open_input(path)?, path, ingest)?;
+    let stream = StreamConfig::default();
+    // The parser runs at most a few chunks ahead, so memory stays bounded.
+    let (tx, rx) = mpsc::sync_channel::<Result<(RawChunk, f64), IngestError>>(4);
+    std::thread::scope(|s| -> Result<Diagnosis> {
+        s.spawn(move || loop {
+            let mut chunk = RawChunk::default();
+            match reader.read_chunk(CHUNK_ROWS, &mut chunk) {
+                Ok(0) => break,
+                Ok(_) => {
+                    if tx.send(Ok((chunk, reader.sample_rate_hz()))).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    break;
+                }
+            }
+        });
+        let mut diag: Option<StreamDiagnoser> = None;
+        let mut prefix = RawChunk::default();
+        let mut rate = f64::NAN;
+        let push = |d: &mut StreamDiagnoser, c: &RawChunk| -> Result<()> {
+            let angle = calibration.apply(&c.angle_raw)?;
+            d.push(&c.accel, &angle)?;
+            Ok(())
+        };
+        for msg in rx.iter() {
+            let (chunk, fs) = msg?;
+            rate = fs;
+            match diag.as_mut() {
+                Some(d) => push(d, &chunk)?,
+                None => {
+                    // The sample rate is estimated over the first rows (exact when the file
+                    // is shorter than the selection prefix).
+                    prefix.accel.extend_from_slice(&chunk.accel);
+                    prefix.angle_raw.extend_from_slice(&chunk.angle_raw);
+                    if prefix.len() >= stream.selection_samples {
+                        let mut d = StreamDiagnoser::new(rate, cfg, &stream)?;
+                        push(&mut d, &prefix)?;
+                        prefix = RawChunk::default();
+                        diag = Some(d);
+                    }
+                }
+            }
+        }
+        let d = match diag {
+            Some(d) => d,
+            None => {
+                let mut d = StreamDiagnoser::new(rate, cfg, &stream)?;
+                push(&mut d, &prefix)?;
+                d
+            }
+        };
+        Ok(d.finish()?)
     })
 }
 

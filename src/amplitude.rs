@@ -305,6 +305,160 @@ impl EnvelopeDetector {
     }
 }
 
+/// The amplitude of a stream, in bounded memory, with the blocks of [`EnvelopeDetector`].
+///
+/// The envelope is computed block by block exactly as [`EnvelopeDetector`] does it over a
+/// whole record (same blocks, taper and overlap; the last block shifted to end on the last
+/// sample; a stream of at most one block in one FFT), except that the record's mean is not
+/// known in advance and is taken as zero: the input is band-passed, so its mean is tiny, and
+/// the difference is far below the tolerance of the streaming test (10⁻⁶ of full scale). At
+/// most two blocks of samples are held.
+pub struct AmplitudeStream {
+    kind: AmplitudeKind,
+    detector: Option<EnvelopeDetector>,
+    /// Samples from `buf_start` on.
+    buf: Vec<f64>,
+    buf_start: usize,
+    /// Samples whose amplitude has been emitted.
+    written: usize,
+}
+
+impl fmt::Debug for AmplitudeStream {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("AmplitudeStream")
+            .field("kind", &self.kind)
+            .field("written", &self.written)
+            .finish_non_exhaustive()
+    }
+}
+
+impl AmplitudeStream {
+    /// A stream of amplitude `kind`, with the default [`EnvelopeConfig`].
+    pub fn new(kind: AmplitudeKind) -> Self {
+        let detector = match kind {
+            AmplitudeKind::Abs => None,
+            AmplitudeKind::Envelope => Some(
+                EnvelopeDetector::new(EnvelopeConfig::default())
+                    .expect("the default envelope configuration is valid"),
+            ),
+        };
+        Self {
+            kind,
+            detector,
+            buf: Vec::new(),
+            buf_start: 0,
+            written: 0,
+        }
+    }
+
+    /// Takes the next samples and appends every amplitude that is now final to `out`.
+    pub fn push(&mut self, x: &[f64], out: &mut Vec<f64>) {
+        let Some(det) = self.detector.as_mut() else {
+            out.extend(x.iter().map(|v| v.abs()));
+            self.written += x.len();
+            return;
+        };
+        self.buf.extend_from_slice(x);
+        let block_len = det.config.block_len;
+        let margin = det.config.overlap;
+        loop {
+            let total = self.buf_start + self.buf.len();
+            let start = self.written.saturating_sub(margin);
+            let end = start + block_len;
+            // Only a block with a sample after it is surely not the last one.
+            if end >= total {
+                break;
+            }
+            let keep_end = end - margin;
+            Self::block(
+                det,
+                &self.buf[start - self.buf_start..end - self.buf_start],
+                start > 0,
+                true,
+            );
+            out.extend(
+                self.buf[self.written - self.buf_start..keep_end - self.buf_start]
+                    .iter()
+                    .zip(&det.transformed[self.written - start..keep_end - start])
+                    .map(|(&v, &h)| (v * v + h * h).sqrt()),
+            );
+            self.written = keep_end;
+        }
+        // Keep what the next block, or a last block shifted to end on the last sample, needs.
+        let total = self.buf_start + self.buf.len();
+        let keep_from = self
+            .written
+            .saturating_sub(margin)
+            .min(total.saturating_sub(block_len));
+        if keep_from > self.buf_start + block_len {
+            self.buf.drain(..keep_from - self.buf_start);
+            self.buf_start = keep_from;
+        }
+    }
+
+    /// Ends the stream and appends the remaining amplitudes to `out`.
+    pub fn finish(&mut self, out: &mut Vec<f64>) {
+        let Some(det) = self.detector.as_mut() else {
+            return;
+        };
+        let n = self.buf_start + self.buf.len();
+        let block_len = det.config.block_len;
+        let margin = det.config.overlap;
+        if n <= block_len {
+            // As the whole-record detector: one FFT of the record's own length.
+            let mut h = vec![0.0; self.buf.len()];
+            hilbert_whole(&self.buf, &mut h);
+            magnitude_in_place(&self.buf, &mut h);
+            out.extend_from_slice(&h);
+            self.written = n;
+            return;
+        }
+        while self.written < n {
+            let start = self.written.saturating_sub(margin).min(n - block_len);
+            let end = start + block_len;
+            let keep_end = if end < n { end - margin } else { n };
+            Self::block(
+                det,
+                &self.buf[start - self.buf_start..end - self.buf_start],
+                start > 0,
+                end < n,
+            );
+            out.extend(
+                self.buf[self.written - self.buf_start..keep_end - self.buf_start]
+                    .iter()
+                    .zip(&det.transformed[self.written - start..keep_end - start])
+                    .map(|(&v, &h)| (v * v + h * h).sqrt()),
+            );
+            self.written = keep_end;
+        }
+    }
+
+    /// The Hilbert transform of one block into `det.transformed`, with the interior edges
+    /// tapered as [`EnvelopeDetector::hilbert_into`] does.
+    fn block(det: &mut EnvelopeDetector, x: &[f64], taper_left: bool, taper_right: bool) {
+        det.block.copy_from_slice(x);
+        if taper_left {
+            for (b, w) in det.block.iter_mut().zip(&det.ramp) {
+                *b *= w;
+            }
+        }
+        if taper_right {
+            for (b, w) in det.block.iter_mut().rev().zip(&det.ramp) {
+                *b *= w;
+            }
+        }
+        transform_block(
+            det.forward.as_ref(),
+            det.inverse.as_ref(),
+            &mut det.block,
+            &mut det.spectrum,
+            &mut det.transformed,
+            &mut det.scratch_forward,
+            &mut det.scratch_inverse,
+        );
+    }
+}
+
 /// `h ← √(x² + h²)`: the analytic signal's magnitude from its real and imaginary parts.
 fn magnitude_in_place(x: &[f64], h: &mut [f64]) {
     for (o, &v) in h.iter_mut().zip(x) {
@@ -626,5 +780,30 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    /// The streamed envelope against the whole-record detector: exact for a record of one
+    /// block, and within 1e-6 of full scale over many blocks (where only the record mean,
+    /// taken as zero, differs), pushed in uneven pieces.
+    #[test]
+    fn amplitude_stream_matches_the_whole_record() {
+        for (n, tol) in [(30_000, 1e-12), (300_000, 1e-6)] {
+            let x = band_noise(n, 0.05, 0.15, 64, 9);
+            let whole = envelope(&x);
+            let mut s = AmplitudeStream::new(AmplitudeKind::Envelope);
+            let mut out = Vec::new();
+            for piece in x.chunks(10_007) {
+                s.push(piece, &mut out);
+            }
+            s.finish(&mut out);
+            assert_eq!(out.len(), n);
+            let err = max_err(&out, &whole);
+            assert!(err <= tol * max_abs(&whole), "n {n}: {err:e}");
+        }
+        let mut s = AmplitudeStream::new(AmplitudeKind::Abs);
+        let mut out = Vec::new();
+        s.push(&[-1.0, 2.0], &mut out);
+        s.finish(&mut out);
+        assert_eq!(out, vec![1.0, 2.0]);
     }
 }

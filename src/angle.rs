@@ -177,22 +177,39 @@ pub struct ShaftAngle {
 /// Undoes wraps: any step larger than 180° is reduced by a multiple of 360°.
 /// Returns the unwrapped angle and the number of wraps undone.
 pub fn unwrap_deg(angle_deg: &[f64]) -> (Vec<f64>, usize) {
-    let mut out = Vec::with_capacity(angle_deg.len());
-    let mut shift = 0.0;
-    let mut wraps = 0;
-    let mut prev: Option<f64> = None;
-    for &a in angle_deg {
-        if let Some(p) = prev {
+    let mut u = Unwrapper::default();
+    let out = angle_deg.iter().map(|&a| u.next(a)).collect();
+    (out, u.wraps())
+}
+
+/// The state of [`unwrap_deg`], carried from one chunk of a recording to the next, so that a
+/// stream unwraps exactly as the whole record would.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Unwrapper {
+    shift_deg: f64,
+    wraps: usize,
+    prev_deg: Option<f64>,
+}
+
+impl Unwrapper {
+    /// Unwraps the next sample.
+    #[inline]
+    pub fn next(&mut self, a: f64) -> f64 {
+        if let Some(p) = self.prev_deg {
             let step = a - p;
             if step.abs() > 180.0 {
-                shift -= 360.0 * (step / 360.0).round();
-                wraps += 1;
+                self.shift_deg -= 360.0 * (step / 360.0).round();
+                self.wraps += 1;
             }
         }
-        prev = Some(a);
-        out.push(a + shift);
+        self.prev_deg = Some(a);
+        a + self.shift_deg
     }
-    (out, wraps)
+
+    /// Wraps undone so far.
+    pub fn wraps(&self) -> usize {
+        self.wraps
+    }
 }
 
 /// Centred moving average of half-width `h` samples (window 2h + 1), shrinking symmetrically
@@ -241,7 +258,7 @@ pub fn process(
     }
     let n = angle_deg.len();
     let (unwrapped, wraps) = unwrap_deg(angle_deg);
-    let h = ((cfg.smoothing_s * sample_rate_hz / 2.0).round() as usize).min(n / 4);
+    let h = smoothing_half_width(cfg, sample_rate_hz, n);
     let smoothed = centred_moving_average(&centred_moving_average(&unwrapped, h), h);
 
     let (lo, hi) = smoothed
@@ -256,19 +273,8 @@ pub fn process(
         });
     }
 
-    // Speed by centred difference over ± max(h, 1) samples.
     let d = h.max(1);
-    let speed: Vec<f64> = (0..n)
-        .map(|i| {
-            let a = i.saturating_sub(d);
-            let b = (i + d).min(n - 1);
-            if b == a {
-                0.0
-            } else {
-                (smoothed[b] - smoothed[a]) * sample_rate_hz / (b - a) as f64
-            }
-        })
-        .collect();
+    let speed = centred_speed(&smoothed, sample_rate_hz, d);
 
     let threshold = match cfg.dwell_speed_deg_s {
         Some(v) => v.abs(),
@@ -279,18 +285,7 @@ pub fn process(
             cfg.dwell_fraction * p95
         }
     };
-    let direction: Vec<Direction> = speed
-        .iter()
-        .map(|&v| {
-            if v.abs() <= threshold {
-                Direction::Dwell
-            } else if v > 0.0 {
-                Direction::Forward
-            } else {
-                Direction::Reverse
-            }
-        })
-        .collect();
+    let direction: Vec<Direction> = speed.iter().map(|&v| classify(v, threshold)).collect();
     let dwell_count = direction.iter().filter(|&&d| d == Direction::Dwell).count();
     let passes = find_passes(&direction, &smoothed, sample_rate_hz);
 
@@ -305,40 +300,165 @@ pub fn process(
     })
 }
 
+/// The smoothing and speed of [`process`] on a stream, in overlapped windows: each window of
+/// the unwrapped angle is smoothed and differenced with `3h + 1` samples of context on each
+/// side (two moving averages of half-width `h` and a difference over ± `max(h, 1)` samples
+/// reach that far), and only its centre is kept. At the record's ends the window edge is the
+/// record's edge, where the kernels shrink as they do over a whole record, so the result
+/// equals [`process`]'s to rounding.
+#[derive(Debug, Clone)]
+pub struct SmoothedAngleStream {
+    half_width: usize,
+    sample_rate_hz: f64,
+    window: crate::stream::OverlapBuffer,
+}
+
+impl SmoothedAngleStream {
+    /// A stream smoothing with half-width `half_width` (see [`smoothing_half_width`]) in
+    /// windows of at least `core` samples.
+    pub fn new(half_width: usize, sample_rate_hz: f64, core: usize) -> Self {
+        let margin = 3 * half_width + 1;
+        Self {
+            half_width,
+            sample_rate_hz,
+            window: crate::stream::OverlapBuffer::new(core.max(4 * margin), margin),
+        }
+    }
+
+    /// Takes the next unwrapped angles and appends every (smoothed angle °, speed °/s) that is
+    /// now final to `out`.
+    pub fn push(&mut self, unwrapped_deg: &[f64], out: &mut Vec<(f64, f64)>) {
+        self.window.push(unwrapped_deg);
+        self.drain(false, out);
+    }
+
+    /// Ends the stream and appends the remaining values to `out`.
+    pub fn finish(&mut self, out: &mut Vec<(f64, f64)>) {
+        self.drain(true, out);
+    }
+
+    fn drain(&mut self, eof: bool, out: &mut Vec<(f64, f64)>) {
+        let h = self.half_width;
+        while let Some(w) = self.window.next_window(eof) {
+            let x = self.window.slice(&w);
+            let smoothed = centred_moving_average(&centred_moving_average(x, h), h);
+            let speed = centred_speed(&smoothed, self.sample_rate_hz, h.max(1));
+            let core = w.core_offset..w.core_offset + w.core_len;
+            out.extend(
+                smoothed[core.clone()]
+                    .iter()
+                    .copied()
+                    .zip(speed[core].iter().copied()),
+            );
+            self.window.consume(&w);
+        }
+    }
+}
+
+/// Half-width in samples of each moving-average pass: half the smoothing window, at most a
+/// quarter of a record of `len` samples.
+pub fn smoothing_half_width(cfg: &AngleConfig, sample_rate_hz: f64, len: usize) -> usize {
+    ((cfg.smoothing_s * sample_rate_hz / 2.0).round() as usize).min(len / 4)
+}
+
+/// Speed by centred difference over ± `d` samples, °/s; the difference shrinks to one side at
+/// the ends of the slice.
+pub fn centred_speed(smoothed_deg: &[f64], sample_rate_hz: f64, d: usize) -> Vec<f64> {
+    let n = smoothed_deg.len();
+    (0..n)
+        .map(|i| {
+            let a = i.saturating_sub(d);
+            let b = (i + d).min(n - 1);
+            if b == a {
+                0.0
+            } else {
+                (smoothed_deg[b] - smoothed_deg[a]) * sample_rate_hz / (b - a) as f64
+            }
+        })
+        .collect()
+}
+
+/// The direction of a sample moving at `speed_deg_s`, for a dwell threshold in °/s.
+#[inline]
+pub fn classify(speed_deg_s: f64, threshold_deg_s: f64) -> Direction {
+    if speed_deg_s.abs() <= threshold_deg_s {
+        Direction::Dwell
+    } else if speed_deg_s > 0.0 {
+        Direction::Forward
+    } else {
+        Direction::Reverse
+    }
+}
+
 /// Splits the recording into passes. Short dwell interruptions (under 50 ms) inside a run in
 /// one direction do not split it; a change of direction always does.
 fn find_passes(direction: &[Direction], angle: &[f64], sample_rate_hz: f64) -> Vec<Pass> {
-    let bridge = (0.05 * sample_rate_hz) as usize;
-    let mut passes: Vec<Pass> = Vec::new();
-    let mut i = 0;
-    let n = direction.len();
-    while i < n {
-        let dir = direction[i];
-        if dir == Direction::Dwell {
-            i += 1;
-            continue;
+    let mut tracker = PassTracker::new(sample_rate_hz);
+    let mut passes = Vec::new();
+    for (i, (&d, &a)) in direction.iter().zip(angle).enumerate() {
+        if let (_, Some(done)) = tracker.push(i, d, a) {
+            passes.push(done);
         }
-        let start = i;
-        while i < n && direction[i] == dir {
-            i += 1;
+    }
+    passes.extend(tracker.finish());
+    passes
+}
+
+/// Pass segmentation one sample at a time, as [`process`] does it for a whole record: a pass
+/// is a run of samples in one direction, and a dwell of at most 50 ms between two runs in the
+/// same direction does not split it. Memory is constant: only the open pass is kept.
+#[derive(Debug, Clone)]
+pub struct PassTracker {
+    bridge: usize,
+    open: Option<Pass>,
+    count: usize,
+}
+
+impl PassTracker {
+    /// A tracker for a recording sampled at `sample_rate_hz`.
+    pub fn new(sample_rate_hz: f64) -> Self {
+        Self {
+            bridge: (0.05 * sample_rate_hz) as usize,
+            open: None,
+            count: 0,
         }
-        let end = i;
-        if let Some(last) = passes.last_mut() {
-            if last.direction == dir && start - last.end <= bridge {
-                last.end = end;
-                last.end_deg = angle[end - 1];
-                continue;
+    }
+
+    /// Takes sample `index` (indices must increase) with its direction and smoothed angle.
+    /// Returns the 0-based number of the pass the sample belongs to (none for a dwell
+    /// sample), and the previous pass when this sample closed it.
+    #[inline]
+    pub fn push(
+        &mut self,
+        index: usize,
+        direction: Direction,
+        angle_deg: f64,
+    ) -> (Option<usize>, Option<Pass>) {
+        if direction == Direction::Dwell {
+            return (None, None);
+        }
+        if let Some(p) = self.open.as_mut() {
+            if p.direction == direction && index - p.end <= self.bridge {
+                p.end = index + 1;
+                p.end_deg = angle_deg;
+                return (Some(self.count - 1), None);
             }
         }
-        passes.push(Pass {
-            start,
-            end,
-            direction: dir,
-            start_deg: angle[start],
-            end_deg: angle[end - 1],
+        let done = self.open.replace(Pass {
+            start: index,
+            end: index + 1,
+            direction,
+            start_deg: angle_deg,
+            end_deg: angle_deg,
         });
+        self.count += 1;
+        (Some(self.count - 1), done)
     }
-    passes
+
+    /// Closes the open pass, if any.
+    pub fn finish(&mut self) -> Option<Pass> {
+        self.open.take()
+    }
 }
 
 #[cfg(test)]
@@ -471,5 +591,36 @@ mod tests {
             process(&a, 1000.0, &AngleConfig::default()),
             Err(DiagnoseError::ShaftStill { .. })
         ));
+    }
+
+    /// The windowed smoothing and speed against [`process`] on a wrapped, noisy oscillation,
+    /// unwrapped sample by sample with [`Unwrapper`]: equal to 1e-9° and 1e-6 °/s.
+    #[test]
+    fn smoothed_angle_stream_matches_process() {
+        let fs = 2000.0;
+        let raw: Vec<f64> = (0..50_000)
+            .map(|i| {
+                let t = i as f64 / fs;
+                (400.0 * (t * 0.3).sin() + 0.02 * ((i * 7919 % 1000) as f64 / 1000.0 - 0.5))
+                    .rem_euclid(360.0)
+            })
+            .collect();
+        let cfg = AngleConfig::default();
+        let whole = process(&raw, fs, &cfg).unwrap();
+        let mut u = Unwrapper::default();
+        let h = smoothing_half_width(&cfg, fs, raw.len());
+        let mut s = SmoothedAngleStream::new(h, fs, 500);
+        let mut out = Vec::new();
+        for piece in raw.chunks(3001) {
+            let un: Vec<f64> = piece.iter().map(|&a| u.next(a)).collect();
+            s.push(&un, &mut out);
+        }
+        s.finish(&mut out);
+        assert_eq!(u.wraps(), whole.wraps);
+        assert_eq!(out.len(), raw.len());
+        for (i, (a, v)) in out.iter().enumerate() {
+            assert!((a - whole.angle_deg[i]).abs() < 1e-9, "angle at {i}");
+            assert!((v - whole.speed_deg_s[i]).abs() < 1e-6, "speed at {i}");
+        }
     }
 }

@@ -215,7 +215,68 @@ pub fn resolve_band(
     Ok(([lo, hi], src))
 }
 
-/// Runs the whole pipeline.
+/// Checks the settings that do not depend on the samples: the histogram band width, the filter
+/// order and the band against the sample rate.
+pub(crate) fn check_settings(
+    cfg: &DiagnoseConfig,
+    sample_rate_hz: f64,
+) -> Result<(), DiagnoseError> {
+    if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
+        return Err(DiagnoseError::Setting {
+            name: "sample rate",
+            value: sample_rate_hz.to_string(),
+            expected: "a positive number of Hz",
+        });
+    }
+    cfg.histogram.validate()?;
+    if !(1..=10).contains(&cfg.filter_order) {
+        return Err(DiagnoseError::FilterOrder {
+            order: cfg.filter_order,
+        });
+    }
+    resolve_band(cfg.band, sample_rate_hz)?;
+    Ok(())
+}
+
+/// The peak settings the diagnosis uses: `merge_deg` capped at a third of the smallest
+/// characteristic angle.
+pub(crate) fn peak_config(cfg: &DiagnoseConfig) -> PeakConfig {
+    let angles = cfg.geometry.characteristic_angles_deg();
+    let mut peak_cfg = cfg.peaks;
+    let smallest = angles.outer_race.min(angles.inner_race).min(angles.ball);
+    peak_cfg.merge_deg = peak_cfg.merge_deg.min(smallest / 3.0);
+    peak_cfg
+}
+
+/// The band to use, where it came from, and the band search when there was one. With
+/// [`BandChoice::Auto`] the search runs on `accel` and `shaft`, and `peak_cfg`'s false-alarm
+/// probability is corrected for the number of bands it re-scored.
+pub(crate) fn choose_band(
+    accel: &[f64],
+    sample_rate_hz: f64,
+    shaft: &angle::ShaftAngle,
+    cfg: &DiagnoseConfig,
+    peak_cfg: &mut PeakConfig,
+) -> Result<([f64; 2], BandSource, Option<BandSelection>), DiagnoseError> {
+    let (band_hz, band_source) = resolve_band(cfg.band, sample_rate_hz)?;
+    if cfg.band != BandChoice::Auto {
+        return Ok((band_hz, band_source, None));
+    }
+    let stages = RescoreStages {
+        shaft,
+        filter_order: cfg.filter_order,
+        amplitude: cfg.amplitude,
+        histogram: &cfg.histogram,
+        peaks: peak_cfg,
+    };
+    let sel = select_band(accel, sample_rate_hz, &stages, &cfg.band_search)?;
+    // The search tested several bands: the chosen one is tested at the corrected level.
+    peak_cfg.false_alarm_probability = sel.false_alarm_probability;
+    Ok((sel.chosen, BandSource::Auto, Some(sel)))
+}
+
+/// Runs the whole pipeline on a recording in memory. [`crate::stream::StreamDiagnoser`] runs
+/// the same stages on a recording too long for memory.
 pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, DiagnoseError> {
     if rec.accel.len() != rec.shaft_angle_deg.len() {
         return Err(DiagnoseError::LengthMismatch {
@@ -229,20 +290,8 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
             index: i,
         });
     }
-    if !(rec.sample_rate_hz.is_finite() && rec.sample_rate_hz > 0.0) {
-        return Err(DiagnoseError::Setting {
-            name: "sample rate",
-            value: rec.sample_rate_hz.to_string(),
-            expected: "a positive number of Hz",
-        });
-    }
-    cfg.histogram.validate()?;
-    if !(1..=10).contains(&cfg.filter_order) {
-        return Err(DiagnoseError::FilterOrder {
-            order: cfg.filter_order,
-        });
-    }
-    let (mut band_hz, mut band_source) = resolve_band(cfg.band, rec.sample_rate_hz)?;
+    check_settings(cfg, rec.sample_rate_hz)?;
+    let (band_hz, _) = resolve_band(cfg.band, rec.sample_rate_hz)?;
     // The filter's minimum length depends on its order only, so the check holds for any band.
     let filter =
         butterworth_bandpass(cfg.filter_order, band_hz[0], band_hz[1], rec.sample_rate_hz)?;
@@ -255,28 +304,9 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
 
     // Angle first: it fails fast on a shaft that never moved.
     let mut shaft = angle::process(&rec.shaft_angle_deg, rec.sample_rate_hz, &cfg.angle)?;
-    let angles = cfg.geometry.characteristic_angles_deg();
-    let mut peak_cfg = cfg.peaks;
-    let smallest = angles.outer_race.min(angles.inner_race).min(angles.ball);
-    peak_cfg.merge_deg = peak_cfg.merge_deg.min(smallest / 3.0);
-
-    let band_selection = if cfg.band == BandChoice::Auto {
-        let stages = RescoreStages {
-            shaft: &shaft,
-            filter_order: cfg.filter_order,
-            amplitude: cfg.amplitude,
-            histogram: &cfg.histogram,
-            peaks: &peak_cfg,
-        };
-        let sel = select_band(&rec.accel, rec.sample_rate_hz, &stages, &cfg.band_search)?;
-        band_hz = sel.chosen;
-        band_source = BandSource::Auto;
-        // The search tested several bands: the chosen one is tested at the corrected level.
-        peak_cfg.false_alarm_probability = sel.false_alarm_probability;
-        Some(sel)
-    } else {
-        None
-    };
+    let mut peak_cfg = peak_config(cfg);
+    let (band_hz, band_source, band_selection) =
+        choose_band(&rec.accel, rec.sample_rate_hz, &shaft, cfg, &mut peak_cfg)?;
     let filter =
         butterworth_bandpass(cfg.filter_order, band_hz[0], band_hz[1], rec.sample_rate_hz)?;
 
@@ -295,7 +325,102 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         &shaft.passes,
         &cfg.histogram,
     )?;
-    let peaks = peaks::find(&hist, &peak_cfg);
+    let stats = MotionStats::of(&shaft);
+    let band = BandOutcome {
+        band_hz,
+        band_source,
+        band_selection,
+    };
+    Ok(conclude(
+        cfg,
+        &peak_cfg,
+        hist,
+        &stats,
+        band,
+        rec.sample_rate_hz,
+        rec.len(),
+    ))
+}
+
+/// The band used and how it was chosen.
+pub(crate) struct BandOutcome {
+    pub band_hz: [f64; 2],
+    pub band_source: BandSource,
+    pub band_selection: Option<BandSelection>,
+}
+
+/// What the diagnosis reports about the shaft motion, reduced to numbers that a stream can
+/// accumulate.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct MotionStats {
+    /// Smallest and largest angle of moving samples (end guards excluded), degrees.
+    pub angle_range_deg: [f64; 2],
+    /// Median |speed| of moving samples, °/s.
+    pub median_speed_deg_s: f64,
+    /// Forward and reverse passes.
+    pub passes_by_direction: [usize; 2],
+    /// Total angle travelled over the passes, degrees.
+    pub travel_deg: f64,
+    /// Wraps undone.
+    pub wraps: usize,
+    /// Fraction of samples at standstill.
+    pub dwell_fraction: f64,
+}
+
+impl MotionStats {
+    /// From a processed shaft angle whose end guards are already marked as dwell.
+    fn of(shaft: &angle::ShaftAngle) -> Self {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        let mut speeds = Vec::new();
+        for ((&a, &d), &v) in shaft
+            .angle_deg
+            .iter()
+            .zip(&shaft.direction)
+            .zip(&shaft.speed_deg_s)
+        {
+            if d != Direction::Dwell {
+                lo = lo.min(a);
+                hi = hi.max(a);
+                speeds.push(v.abs());
+            }
+        }
+        let median_speed = if speeds.is_empty() {
+            0.0
+        } else {
+            let mid = speeds.len() / 2;
+            *speeds.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+        };
+        let count = |dir: Direction| shaft.passes.iter().filter(|p| p.direction == dir).count();
+        let travel: f64 = shaft
+            .passes
+            .iter()
+            .map(|p: &Pass| (p.end_deg - p.start_deg).abs())
+            .sum();
+        MotionStats {
+            angle_range_deg: [lo, hi],
+            median_speed_deg_s: median_speed,
+            passes_by_direction: [count(Direction::Forward), count(Direction::Reverse)],
+            travel_deg: travel,
+            wraps: shaft.wraps,
+            dwell_fraction: shaft.dwell_fraction,
+        }
+    }
+}
+
+/// Everything after the histogram, shared by [`diagnose`] and the streaming diagnosis: peaks,
+/// matching, the motion summary, the explanation and the [`Diagnosis`].
+pub(crate) fn conclude(
+    cfg: &DiagnoseConfig,
+    peak_cfg: &PeakConfig,
+    hist: AngleHistogram,
+    stats: &MotionStats,
+    band: BandOutcome,
+    sample_rate_hz: f64,
+    samples: usize,
+) -> Diagnosis {
+    let angles = cfg.geometry.characteristic_angles_deg();
+    let peaks = peaks::find(&hist, peak_cfg);
     let extents: Vec<GroupExtent> = peaks
         .groups
         .iter()
@@ -307,70 +432,43 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
     let covered = peaks.covered_intervals(&hist);
     let matching = matching::match_groups(&extents, &angles, &covered, &cfg.matching);
 
-    let motion = summarise_motion(&shaft, &hist, &peaks);
+    let motion = summarise_motion(stats, &hist, &peaks);
     let explanation = explain(&matching, &peaks, &angles, &motion);
-    Ok(Diagnosis {
+    Diagnosis {
         verdict: matching.verdict,
         explanation,
         geometry: cfg.geometry,
         orders: cfg.geometry.orders(),
         angles,
-        band_hz,
-        band_source,
-        band_selection,
+        band_hz: band.band_hz,
+        band_source: band.band_source,
+        band_selection: band.band_selection,
         filter_order: cfg.filter_order,
         amplitude: cfg.amplitude,
-        sample_rate_hz: rec.sample_rate_hz,
-        samples: rec.len(),
-        duration_s: rec.duration_s(),
+        sample_rate_hz,
+        samples,
+        duration_s: samples as f64 / sample_rate_hz,
         motion,
         histogram: hist,
         peaks,
         matching,
-    })
+    }
 }
 
 fn summarise_motion(
-    shaft: &angle::ShaftAngle,
+    stats: &MotionStats,
     hist: &AngleHistogram,
     peaks: &PeakAnalysis,
 ) -> MotionSummary {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
-    let mut speeds = Vec::new();
-    for ((&a, &d), &v) in shaft
-        .angle_deg
-        .iter()
-        .zip(&shaft.direction)
-        .zip(&shaft.speed_deg_s)
-    {
-        if d != Direction::Dwell {
-            lo = lo.min(a);
-            hi = hi.max(a);
-            speeds.push(v.abs());
-        }
-    }
-    let median_speed = if speeds.is_empty() {
-        0.0
-    } else {
-        let mid = speeds.len() / 2;
-        *speeds.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
-    };
-    let count = |dir: Direction| shaft.passes.iter().filter(|p| p.direction == dir).count();
-    let travel: f64 = shaft
-        .passes
-        .iter()
-        .map(|p: &Pass| (p.end_deg - p.start_deg).abs())
-        .sum();
     MotionSummary {
-        angle_range_deg: [lo, hi],
+        angle_range_deg: stats.angle_range_deg,
         coverage_deg: peaks.bands_tested as f64 * hist.bin_width_deg,
-        wraps: shaft.wraps,
-        dwell_fraction: shaft.dwell_fraction,
-        passes: shaft.passes.len(),
-        passes_by_direction: [count(Direction::Forward), count(Direction::Reverse)],
-        median_speed_rpm: median_speed / 6.0,
-        travel_deg: travel,
+        wraps: stats.wraps,
+        dwell_fraction: stats.dwell_fraction,
+        passes: stats.passes_by_direction[0] + stats.passes_by_direction[1],
+        passes_by_direction: stats.passes_by_direction,
+        median_speed_rpm: stats.median_speed_deg_s / 6.0,
+        travel_deg: stats.travel_deg,
     }
 }
 

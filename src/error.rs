@@ -151,6 +151,26 @@ pub enum IngestError {
         /// The previous row's time.
         previous_s: f64,
     },
+    /// A sampling interval much longer than the median: samples are missing.
+    #[error(
+        "{path}: line {line}: a gap in time from {from_s} s to {to_s} s (about {missing} \
+         missing samples at the median interval {median_s} s); split the file at the gap, or \
+         fill it"
+    )]
+    TimeGap {
+        /// The file.
+        path: PathBuf,
+        /// The line after the gap.
+        line: u64,
+        /// Time before the gap, s.
+        from_s: f64,
+        /// Time after the gap, s.
+        to_s: f64,
+        /// Samples missing, at the median interval.
+        missing: u64,
+        /// The median interval, s.
+        median_s: f64,
+    },
     /// Sampling that is not uniform.
     #[error(
         "{path}: line {line}: sampling interval {interval_s} s at t = {time_s} s departs from \

@@ -376,6 +376,108 @@ impl SosFilter {
     }
 }
 
+impl SosFilter {
+    /// The largest pole radius of the cascade: each section's poles are the roots of
+    /// `z² + a1·z + a2`.
+    pub fn max_pole_radius(&self) -> f64 {
+        self.sections
+            .iter()
+            .map(|s| {
+                let (a1, a2) = (s[4], s[5]);
+                let disc = a1 * a1 - 4.0 * a2;
+                if disc < 0.0 {
+                    a2.sqrt()
+                } else {
+                    let r = disc.sqrt();
+                    ((-a1 + r) / 2.0).abs().max(((-a1 - r) / 2.0).abs())
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Samples after which a wrong initial state of the cascade (the edge of a chunk) has
+    /// decayed below `tolerance` of the signal: the state error of a pole of radius `r` falls
+    /// as `r^n`, so `n = ln(tolerance) / ln(r)`; it is doubled because a band-pass cascade has
+    /// its poles in close pairs, whose response grows like `n·r^n` before it decays, and the
+    /// odd extension's length is added. The overlap of [`ZeroPhaseStream`].
+    pub fn transient_len(&self, tolerance: f64) -> usize {
+        let r = self.max_pole_radius();
+        let n = if r <= 0.0 {
+            0.0
+        } else if r >= 1.0 {
+            f64::INFINITY
+        } else {
+            tolerance.ln() / r.ln()
+        };
+        (2.0 * n).min(1e9).ceil() as usize + self.pad_len
+    }
+}
+
+/// Relative size below which the transient at a chunk edge is taken as decayed; the overlap
+/// of [`ZeroPhaseStream`] is [`SosFilter::transient_len`] at this tolerance.
+pub const STREAM_TRANSIENT_TOLERANCE: f64 = 1e-12;
+
+/// Zero-phase filtering of a stream in overlapped chunks, in bounded memory.
+///
+/// Each chunk of `core` samples is filtered forward and backward ([`SosFilter::filtfilt`])
+/// together with `overlap` samples of context on each side, and only its core is kept. The
+/// context is [`SosFilter::transient_len`] long, so the transient of the chunk's own edges has
+/// decayed below [`STREAM_TRANSIENT_TOLERANCE`] when it reaches the core; at the record's two
+/// ends the chunk edge is the record edge and gets the same odd extension as the whole-record
+/// filter. The result equals whole-record `filtfilt` to about 10⁻¹⁰ of the signal's scale
+/// (tested), so no hit is shifted.
+#[derive(Debug, Clone)]
+pub struct ZeroPhaseStream {
+    filter: SosFilter,
+    window: crate::stream::OverlapBuffer,
+    out: Vec<f64>,
+}
+
+impl ZeroPhaseStream {
+    /// A stream filtering in chunks of at least `core` samples (raised to four overlaps, so
+    /// the overlap costs at most half the work again).
+    pub fn new(filter: SosFilter, core: usize) -> Self {
+        let overlap = filter.transient_len(STREAM_TRANSIENT_TOLERANCE);
+        let core = core.max(4 * overlap).max(1);
+        Self {
+            filter,
+            window: crate::stream::OverlapBuffer::new(core, overlap),
+            out: Vec::new(),
+        }
+    }
+
+    /// The overlap on each side of a chunk, samples.
+    pub fn overlap(&self) -> usize {
+        self.window.margin()
+    }
+
+    /// Takes the next samples and appends every filtered sample that is now final to `out`.
+    pub fn push(&mut self, x: &[f64], out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
+        self.window.push(x);
+        self.drain(false, out)
+    }
+
+    /// Ends the stream and appends the remaining filtered samples to `out`.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::TooShort`] when the whole stream is shorter than the filter needs.
+    pub fn finish(&mut self, out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
+        self.drain(true, out)
+    }
+
+    fn drain(&mut self, eof: bool, out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
+        while let Some(w) = self.window.next_window(eof) {
+            let x = self.window.slice(&w);
+            self.out.resize(x.len(), 0.0);
+            self.filter.filtfilt_into(x, &mut self.out)?;
+            out.extend_from_slice(&self.out[w.core_offset..w.core_offset + w.core_len]);
+            self.window.consume(&w);
+        }
+        Ok(())
+    }
+}
+
 /// Processing order for [`run_cascade_with`]; exposed for the benchmark.
 #[doc(hidden)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -1191,5 +1293,46 @@ mod tests {
     fn from_sections_normalises_a0() {
         let f = SosFilter::from_sections(&[[2.0, 4.0, 2.0, 2.0, 1.0, 0.5]], 1000.0).unwrap();
         assert_eq!(f.sections(), &[[1.0, 2.0, 1.0, 1.0, 0.5, 0.25]]);
+    }
+
+    /// The chunked zero-phase filter against whole-record `filtfilt`, on noise pushed in
+    /// uneven pieces, for a wide and a narrow band and a high order: every sample agrees to
+    /// 1e-9 of the output's peak (the chunk edges, where the transient was cut off at 1e-12,
+    /// and the record's ends, which both filter alike).
+    #[test]
+    fn zero_phase_stream_matches_whole_record_filtfilt() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let x: Vec<f64> = (0..120_000).map(|_| rng.random_range(-1.0..1.0)).collect();
+        for (order, lo, hi, fs) in [(4, 1000.0, 4000.0, 20_000.0), (10, 500.0, 650.0, 51_200.0)] {
+            let f = butterworth_bandpass(order, lo, hi, fs).unwrap();
+            let whole = f.filtfilt(&x).unwrap();
+            let mut s = ZeroPhaseStream::new(f.clone(), 1000);
+            assert!(s.overlap() > f.pad_len());
+            let mut out = Vec::new();
+            for piece in x.chunks(7777) {
+                s.push(piece, &mut out).unwrap();
+            }
+            s.finish(&mut out).unwrap();
+            assert_eq!(out.len(), x.len());
+            let peak = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let err = out
+                .iter()
+                .zip(&whole)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                err <= 1e-9 * peak,
+                "order {order} {lo}-{hi} Hz: error {err:e} of {peak}"
+            );
+        }
+    }
+
+    /// The overlap follows the slowest pole: a narrower band rings longer.
+    #[test]
+    fn transient_length_grows_as_the_band_narrows() {
+        let wide = butterworth_bandpass(4, 1000.0, 4000.0, 20_000.0).unwrap();
+        let narrow = butterworth_bandpass(4, 1000.0, 1100.0, 20_000.0).unwrap();
+        assert!(wide.max_pole_radius() < narrow.max_pole_radius());
+        assert!(narrow.max_pole_radius() < 1.0);
+        assert!(narrow.transient_len(1e-12) > 3 * wide.transient_len(1e-12));
     }
 }

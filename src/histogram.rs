@@ -168,7 +168,10 @@ impl AngleHistogram {
 }
 
 /// Builds the histogram. `passes` gives the sample ranges of the passes; when it is empty the
-/// whole recording counts as one pass.
+/// whole recording counts as one pass. Samples outside every pass are left out.
+///
+/// This is [`HistogramAccumulator`] fed every sample: the chunk length of the pass-peak
+/// statistic comes from [`median_samples_per_band_pass`] over the same samples.
 pub fn build(
     angle_deg: &[f64],
     amplitude: &[f64],
@@ -183,191 +186,408 @@ pub fn build(
             angle: angle_deg.len(),
         });
     }
-    let w = cfg.bin_width_deg;
-    let (lo, hi) = angle_deg
-        .iter()
-        .zip(direction)
-        .filter(|(_, &d)| d != Direction::Dwell)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (&a, _)| {
-            (lo.min(a), hi.max(a))
-        });
-    if !lo.is_finite() {
-        return Err(DiagnoseError::ShaftStill { range_deg: 0.0 });
-    }
-    let origin = (lo / w).floor() * w;
-    let nbins = (((hi - origin) / w).floor() as usize + 1).max(1);
-    let inv_w = 1.0 / w;
-    let band = |a: f64| (((a - origin) * inv_w) as usize).min(nbins - 1);
-
     let whole = [Pass {
         start: 0,
         end: angle_deg.len(),
         direction: Direction::Forward,
-        start_deg: lo,
-        end_deg: hi,
+        start_deg: 0.0,
+        end_deg: 0.0,
     }];
     let passes = if passes.is_empty() {
         &whole[..]
     } else {
         passes
     };
-
-    // sums: per direction, the sum of the statistic's terms; weights: how many terms.
-    let mut sums = Array2::<f64>::zeros((2, nbins));
-    let mut weights = Array2::<f64>::zeros((2, nbins));
-    let mut counts = Array2::<u64>::zeros((2, nbins));
-    let mut pass_cover = vec![0u32; nbins];
-    let mut pass_max = vec![f64::NEG_INFINITY; nbins];
-    let mut pass_row = vec![0usize; nbins];
-    let mut touched: Vec<usize> = Vec::new();
-    // For the pass-peak statistic: M, the median number of samples per band and pass.
     let chunk_len = if cfg.statistic == BandStatistic::PassPeak {
-        let mut per_pass: Vec<f64> = Vec::new();
-        let mut n_in = vec![0u64; nbins];
-        for p in passes {
-            let end = p.end.min(angle_deg.len());
-            for i in p.start.min(end)..end {
-                if direction[i] != Direction::Dwell {
-                    let k = band(angle_deg[i]);
-                    if n_in[k] == 0 {
-                        touched.push(k);
-                    }
-                    n_in[k] += 1;
-                }
-            }
-            for &k in &touched {
-                per_pass.push(n_in[k] as f64);
-                n_in[k] = 0;
-            }
-            touched.clear();
-        }
-        let mid = per_pass.len() / 2;
-        if per_pass.is_empty() {
-            1.0
-        } else {
-            per_pass
-                .select_nth_unstable_by(mid, |a, b| a.total_cmp(b))
-                .1
-                .max(1.0)
-        }
+        median_samples_per_band_pass(angle_deg, direction, passes, cfg.bin_width_deg)?
     } else {
         1.0
     };
-    // Per band, within the current pass: samples seen, samples in the pass, chunk count.
-    let mut seen = vec![0u64; nbins];
-    let mut in_pass = vec![0u64; nbins];
-    let mut chunk = vec![0u64; nbins];
-    for p in passes {
+    let mut acc = HistogramAccumulator::new(cfg, chunk_len)?;
+    for (q, p) in passes.iter().enumerate() {
         let end = p.end.min(angle_deg.len());
-        let range = p.start.min(end)..end;
-        if cfg.statistic == BandStatistic::PassPeak {
-            for i in range.clone() {
-                if direction[i] != Direction::Dwell {
-                    in_pass[band(angle_deg[i])] += 1;
-                }
-            }
+        for i in p.start.min(end)..end {
+            acc.push(angle_deg[i], amplitude[i], direction[i], q);
         }
-        for i in range {
-            let row = match direction[i] {
-                Direction::Forward => 0,
-                Direction::Reverse => 1,
-                Direction::Dwell => continue,
-            };
-            let k = band(angle_deg[i]);
-            let x = amplitude[i];
-            counts[[row, k]] += 1;
-            if pass_max[k] == f64::NEG_INFINITY && seen[k] == 0 {
-                touched.push(k);
-                pass_row[k] = row;
-            }
-            match cfg.statistic {
-                BandStatistic::Mean => {
-                    sums[[row, k]] += x;
-                    weights[[row, k]] += 1.0;
+    }
+    acc.finish()
+}
+
+/// The band index of an angle: band `k` covers `[k·w, (k+1)·w)`.
+#[inline]
+fn band_index(angle_deg: f64, inv_w: f64) -> i64 {
+    (angle_deg * inv_w).floor() as i64
+}
+
+/// M, the median number of moving samples per band and pass (at least 1): the chunk length of
+/// the pass-peak statistic (see the module docs).
+///
+/// # Errors
+///
+/// [`DiagnoseError::BinWidth`] for a band width outside 0.1–10°.
+pub fn median_samples_per_band_pass(
+    angle_deg: &[f64],
+    direction: &[Direction],
+    passes: &[Pass],
+    bin_width_deg: f64,
+) -> Result<f64, DiagnoseError> {
+    HistogramConfig {
+        bin_width_deg,
+        statistic: BandStatistic::Mean,
+    }
+    .validate()?;
+    let inv_w = 1.0 / bin_width_deg;
+    let n = angle_deg.len().min(direction.len());
+    let moving = || (0..n).filter(|&i| direction[i] != Direction::Dwell);
+    let Some(lo) = moving().map(|i| band_index(angle_deg[i], inv_w)).min() else {
+        return Ok(1.0);
+    };
+    let hi = moving()
+        .map(|i| band_index(angle_deg[i], inv_w))
+        .max()
+        .unwrap_or(lo);
+    let mut n_in = vec![0u64; (hi - lo + 1) as usize];
+    let mut touched: Vec<usize> = Vec::new();
+    let mut per_pass: Vec<f64> = Vec::new();
+    for p in passes {
+        let end = p.end.min(n);
+        for i in p.start.min(end)..end {
+            if direction[i] != Direction::Dwell {
+                let k = (band_index(angle_deg[i], inv_w) - lo) as usize;
+                if n_in[k] == 0 {
+                    touched.push(k);
                 }
-                BandStatistic::Rms => {
-                    sums[[row, k]] += x * x;
-                    weights[[row, k]] += 1.0;
-                }
-                BandStatistic::PassPeak => {
-                    let chunks = ((in_pass[k] as f64 / chunk_len).round() as u64).max(1);
-                    let c = (seen[k] * chunks / in_pass[k].max(1)).min(chunks - 1);
-                    if c != chunk[k] {
-                        sums[[pass_row[k], k]] += pass_max[k] * pass_max[k];
-                        weights[[pass_row[k], k]] += 1.0;
-                        pass_max[k] = f64::NEG_INFINITY;
-                        chunk[k] = c;
-                    }
-                }
-            }
-            seen[k] += 1;
-            if x > pass_max[k] {
-                pass_max[k] = x;
+                n_in[k] += 1;
             }
         }
         for &k in &touched {
-            pass_cover[k] += 1;
-            if cfg.statistic == BandStatistic::PassPeak && pass_max[k] > f64::NEG_INFINITY {
-                sums[[pass_row[k], k]] += pass_max[k] * pass_max[k];
-                weights[[pass_row[k], k]] += 1.0;
-            }
-            pass_max[k] = f64::NEG_INFINITY;
-            seen[k] = 0;
-            in_pass[k] = 0;
-            chunk[k] = 0;
+            per_pass.push(n_in[k] as f64);
+            n_in[k] = 0;
         }
         touched.clear();
     }
-
-    let finish = |sum: f64, weight: f64| -> f64 {
-        if weight <= 0.0 {
-            0.0
-        } else if cfg.statistic != BandStatistic::Mean {
-            (sum / weight).sqrt()
-        } else {
-            sum / weight
-        }
-    };
-    let mut by_direction = Array2::<f64>::zeros((2, nbins));
-    let mut mean = vec![0.0; nbins];
-    let mut total = vec![0u64; nbins];
-    let mut terms = vec![0.0; nbins];
-    for k in 0..nbins {
-        terms[k] = weights[[0, k]] + weights[[1, k]];
-        for r in 0..2 {
-            by_direction[[r, k]] = finish(sums[[r, k]], weights[[r, k]]);
-            total[k] += counts[[r, k]];
-        }
-        mean[k] = finish(
-            sums[[0, k]] + sums[[1, k]],
-            weights[[0, k]] + weights[[1, k]],
-        );
+    if per_pass.is_empty() {
+        return Ok(1.0);
     }
-    let peak = mean.iter().cloned().fold(0.0, f64::max);
-    let normalised: Vec<f64> = if peak > 0.0 {
-        mean.iter().map(|m| m / peak).collect()
-    } else {
-        vec![0.0; nbins]
-    };
-    let test = if cfg.statistic == BandStatistic::PassPeak {
-        normalised.iter().map(|v| v * v).collect()
-    } else {
-        normalised.clone()
-    };
+    let mid = per_pass.len() / 2;
+    Ok(per_pass
+        .select_nth_unstable_by(mid, |a, b| a.total_cmp(b))
+        .1
+        .max(1.0))
+}
 
-    Ok(AngleHistogram {
-        origin_deg: origin,
-        bin_width_deg: w,
-        statistic: cfg.statistic,
-        mean,
-        normalised,
-        counts: total,
-        by_direction,
-        counts_by_direction: counts,
-        passes: pass_cover,
-        terms,
-        test,
-    })
+/// A pass-peak segment: the samples of one pass in one band, kept until the pass has left the
+/// band, because the number of chunks depends on how many samples the segment holds.
+#[derive(Debug, Clone)]
+struct Segment {
+    band: i64,
+    row: usize,
+    amplitude: Vec<f64>,
+}
+
+/// Bands a pass must have moved beyond a band before that band's segment is closed. Within a
+/// pass the smoothed angle is monotonic, so a pass never comes back to a band it left by more
+/// than sample jitter; closing early keeps memory bounded on a long one-way pass.
+const CLOSE_DISTANCE_BANDS: i64 = 2;
+
+/// The histogram built one sample at a time, in bounded memory: [`build`] is this accumulator
+/// fed a whole record, and the streaming diagnosis feeds it chunk by chunk.
+///
+/// Memory: a few numbers per band of angle traversed, plus, for the pass-peak statistic, the
+/// samples of the bands the current pass is in (a pass that lingers in a band at a speed just
+/// above the dwell threshold holds `bin_width / threshold` seconds of samples there).
+///
+/// ```
+/// use angle_diag::angle::Direction;
+/// use angle_diag::histogram::{build, HistogramAccumulator, HistogramConfig};
+/// let angle = [0.2, 0.7, 1.4, 1.6, 2.5];
+/// let amp = [1.0, 3.0, 2.0, 4.0, 5.0];
+/// let cfg = HistogramConfig::default();
+/// let mut acc = HistogramAccumulator::new(&cfg, 2.0).unwrap();
+/// for (&a, &x) in angle.iter().zip(&amp) {
+///     acc.push(a, x, Direction::Forward, 0);
+/// }
+/// let h = acc.finish().unwrap();
+/// assert_eq!(h, build(&angle, &amp, &[Direction::Forward; 5], &[], &cfg).unwrap());
+/// ```
+#[derive(Debug, Clone)]
+pub struct HistogramAccumulator {
+    cfg: HistogramConfig,
+    inv_w: f64,
+    chunk_len: f64,
+    /// Band index of storage slot 0.
+    base: i64,
+    /// Per direction row and slot: the sum of the statistic's terms, their number, samples.
+    sums: [Vec<f64>; 2],
+    weights: [Vec<f64>; 2],
+    counts: [Vec<u64>; 2],
+    pass_cover: Vec<u32>,
+    /// Per slot: 1 + the last pass that touched the band (0: none).
+    last_pass: Vec<u64>,
+    /// Per slot: index into `open` of the band's open segment, or `u32::MAX`.
+    open_slot: Vec<u32>,
+    open: Vec<Segment>,
+    spare: Vec<Vec<f64>>,
+    current_pass: Option<usize>,
+    last_band: i64,
+    range: Option<(i64, i64)>,
+}
+
+impl HistogramAccumulator {
+    /// An empty histogram. `chunk_len` is M of the pass-peak statistic (see the module docs and
+    /// [`median_samples_per_band_pass`]); other statistics ignore it.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::BinWidth`] for a band width outside 0.1–10°; [`DiagnoseError::Setting`]
+    /// for a chunk length that is not a finite number ≥ 1.
+    pub fn new(cfg: &HistogramConfig, chunk_len: f64) -> Result<Self, DiagnoseError> {
+        cfg.validate()?;
+        if !(chunk_len.is_finite() && chunk_len >= 1.0) {
+            return Err(DiagnoseError::Setting {
+                name: "chunk length",
+                value: chunk_len.to_string(),
+                expected: "a finite number of samples, at least 1",
+            });
+        }
+        Ok(Self {
+            cfg: *cfg,
+            inv_w: 1.0 / cfg.bin_width_deg,
+            chunk_len,
+            base: 0,
+            sums: [Vec::new(), Vec::new()],
+            weights: [Vec::new(), Vec::new()],
+            counts: [Vec::new(), Vec::new()],
+            pass_cover: Vec::new(),
+            last_pass: Vec::new(),
+            open_slot: Vec::new(),
+            open: Vec::new(),
+            spare: Vec::new(),
+            current_pass: None,
+            last_band: i64::MIN,
+            range: None,
+        })
+    }
+
+    /// Grows the storage so that `band` has a slot, and returns the slot.
+    fn slot(&mut self, band: i64) -> usize {
+        let len = self.pass_cover.len() as i64;
+        if len == 0 {
+            self.base = band;
+        }
+        if band < self.base {
+            // Grow to the left with room to spare, so a slow drift costs amortised O(1).
+            let extra = ((self.base - band) as usize)
+                .max(self.pass_cover.len())
+                .max(16);
+            fn front<T: Clone>(v: &mut Vec<T>, extra: usize, fill: T) {
+                let mut grown = vec![fill; extra];
+                grown.append(v);
+                *v = grown;
+            }
+            for r in 0..2 {
+                front(&mut self.sums[r], extra, 0.0);
+                front(&mut self.weights[r], extra, 0.0);
+                front(&mut self.counts[r], extra, 0);
+            }
+            front(&mut self.pass_cover, extra, 0);
+            front(&mut self.last_pass, extra, 0);
+            front(&mut self.open_slot, extra, u32::MAX);
+            self.base -= extra as i64;
+        }
+        let k = (band - self.base) as usize;
+        if k >= self.pass_cover.len() {
+            let new_len = (k + 1).max(2 * self.pass_cover.len()).max(16);
+            for r in 0..2 {
+                self.sums[r].resize(new_len, 0.0);
+                self.weights[r].resize(new_len, 0.0);
+                self.counts[r].resize(new_len, 0);
+            }
+            self.pass_cover.resize(new_len, 0);
+            self.last_pass.resize(new_len, 0);
+            self.open_slot.resize(new_len, u32::MAX);
+        }
+        k
+    }
+
+    /// Adds one sample: its smoothed angle, amplitude, direction and the 0-based number of the
+    /// pass it belongs to (pass numbers must not decrease). Dwell samples are left out.
+    #[inline]
+    pub fn push(&mut self, angle_deg: f64, amplitude: f64, direction: Direction, pass: usize) {
+        let row = match direction {
+            Direction::Forward => 0,
+            Direction::Reverse => 1,
+            Direction::Dwell => return,
+        };
+        if self.current_pass != Some(pass) {
+            self.close_all();
+            self.current_pass = Some(pass);
+        }
+        let band = band_index(angle_deg, self.inv_w);
+        self.range = Some(match self.range {
+            None => (band, band),
+            Some((lo, hi)) => (lo.min(band), hi.max(band)),
+        });
+        let k = self.slot(band);
+        self.counts[row][k] += 1;
+        if self.last_pass[k] != pass as u64 + 1 {
+            self.last_pass[k] = pass as u64 + 1;
+            self.pass_cover[k] += 1;
+        }
+        match self.cfg.statistic {
+            BandStatistic::Mean => {
+                self.sums[row][k] += amplitude;
+                self.weights[row][k] += 1.0;
+            }
+            BandStatistic::Rms => {
+                self.sums[row][k] += amplitude * amplitude;
+                self.weights[row][k] += 1.0;
+            }
+            BandStatistic::PassPeak => {
+                if band != self.last_band {
+                    self.close_far(band);
+                    self.last_band = band;
+                }
+                let s = self.open_slot[k];
+                if s == u32::MAX {
+                    self.open_slot[k] = self.open.len() as u32;
+                    let mut amps = self.spare.pop().unwrap_or_default();
+                    amps.push(amplitude);
+                    self.open.push(Segment {
+                        band,
+                        row,
+                        amplitude: amps,
+                    });
+                } else {
+                    self.open[s as usize].amplitude.push(amplitude);
+                }
+            }
+        }
+    }
+
+    /// Closes the open segments more than [`CLOSE_DISTANCE_BANDS`] bands from `band`.
+    fn close_far(&mut self, band: i64) {
+        let mut i = 0;
+        while i < self.open.len() {
+            if (self.open[i].band - band).abs() > CLOSE_DISTANCE_BANDS {
+                self.close(i);
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    fn close_all(&mut self) {
+        while !self.open.is_empty() {
+            self.close(self.open.len() - 1);
+        }
+    }
+
+    /// Closes open segment `i`: its samples, cut into round(n / M) chunks in time order, add
+    /// their squared maxima to the band.
+    fn close(&mut self, i: usize) {
+        let seg = self.open.swap_remove(i);
+        if i < self.open.len() {
+            let moved = self.open[i].band;
+            let ks = (moved - self.base) as usize;
+            self.open_slot[ks] = i as u32;
+        }
+        let k = (seg.band - self.base) as usize;
+        self.open_slot[k] = u32::MAX;
+        let n = seg.amplitude.len() as u64;
+        let chunks = ((n as f64 / self.chunk_len).round() as u64).max(1);
+        let mut current = 0u64;
+        let mut max = f64::NEG_INFINITY;
+        for (j, &x) in seg.amplitude.iter().enumerate() {
+            let c = (j as u64 * chunks / n).min(chunks - 1);
+            if c != current {
+                self.sums[seg.row][k] += max * max;
+                self.weights[seg.row][k] += 1.0;
+                max = f64::NEG_INFINITY;
+                current = c;
+            }
+            if x > max {
+                max = x;
+            }
+        }
+        if max > f64::NEG_INFINITY {
+            self.sums[seg.row][k] += max * max;
+            self.weights[seg.row][k] += 1.0;
+        }
+        let mut amps = seg.amplitude;
+        amps.clear();
+        if self.spare.len() < 8 {
+            self.spare.push(amps);
+        }
+    }
+
+    /// The finished histogram, over the bands from the lowest to the highest that received a
+    /// moving sample.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::ShaftStill`] when no moving sample was pushed.
+    pub fn finish(mut self) -> Result<AngleHistogram, DiagnoseError> {
+        self.close_all();
+        let Some((lo, hi)) = self.range else {
+            return Err(DiagnoseError::ShaftStill { range_deg: 0.0 });
+        };
+        let w = self.cfg.bin_width_deg;
+        let nbins = (hi - lo + 1) as usize;
+        let off = (lo - self.base) as usize;
+        let slice = off..off + nbins;
+        let statistic = self.cfg.statistic;
+        let finish = |sum: f64, weight: f64| -> f64 {
+            if weight <= 0.0 {
+                0.0
+            } else if statistic != BandStatistic::Mean {
+                (sum / weight).sqrt()
+            } else {
+                sum / weight
+            }
+        };
+        let mut by_direction = Array2::<f64>::zeros((2, nbins));
+        let mut counts = Array2::<u64>::zeros((2, nbins));
+        let mut mean = vec![0.0; nbins];
+        let mut total = vec![0u64; nbins];
+        let mut terms = vec![0.0; nbins];
+        for (k, s) in slice.clone().enumerate() {
+            terms[k] = self.weights[0][s] + self.weights[1][s];
+            for r in 0..2 {
+                by_direction[[r, k]] = finish(self.sums[r][s], self.weights[r][s]);
+                counts[[r, k]] = self.counts[r][s];
+                total[k] += self.counts[r][s];
+            }
+            mean[k] = finish(
+                self.sums[0][s] + self.sums[1][s],
+                self.weights[0][s] + self.weights[1][s],
+            );
+        }
+        let peak = mean.iter().cloned().fold(0.0, f64::max);
+        let normalised: Vec<f64> = if peak > 0.0 {
+            mean.iter().map(|m| m / peak).collect()
+        } else {
+            vec![0.0; nbins]
+        };
+        let test = if statistic == BandStatistic::PassPeak {
+            normalised.iter().map(|v| v * v).collect()
+        } else {
+            normalised.clone()
+        };
+        Ok(AngleHistogram {
+            origin_deg: lo as f64 * w,
+            bin_width_deg: w,
+            statistic,
+            mean,
+            normalised,
+            counts: total,
+            by_direction,
+            counts_by_direction: counts,
+            passes: self.pass_cover[slice].to_vec(),
+            terms,
+            test,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -666,6 +886,53 @@ mod tests {
                 ),
                 Err(DiagnoseError::BinWidth { .. })
             ));
+        }
+    }
+
+    /// A long one-way pass over 200 bands with uneven speed: the accumulator closes each
+    /// band's segment once the pass has moved on (bounded memory) and still equals the
+    /// brute-force pass peak, pushed in any chunking.
+    #[test]
+    fn accumulator_on_a_long_pass_matches_brute_force() {
+        let mut state = 99u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 40_000;
+        let angle: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / n as f64;
+                200.0 * t + 3.0 * (t * 40.0).sin() / 40.0
+            })
+            .collect();
+        let amp: Vec<f64> = (0..n).map(|_| next()).collect();
+        let dir = vec![Direction::Forward; n];
+        let passes = [Pass {
+            start: 0,
+            end: n,
+            direction: Direction::Forward,
+            start_deg: angle[0],
+            end_deg: angle[n - 1],
+        }];
+        let cfg = HistogramConfig::default();
+        let m = median_samples_per_band_pass(&angle, &dir, &passes, 1.0).unwrap();
+        let mut acc = HistogramAccumulator::new(&cfg, m).unwrap();
+        for i in 0..n {
+            acc.push(angle[i], amp[i], dir[i], 0);
+            assert!(
+                acc.open.len() <= 4,
+                "open segments at {i}: {}",
+                acc.open.len()
+            );
+        }
+        let h = acc.finish().unwrap();
+        assert_eq!(h, build(&angle, &amp, &dir, &passes, &cfg).unwrap());
+        let slow = brute_pass_peak(&angle, &amp, &passes, 1.0);
+        for (k, (a, b)) in h.mean.iter().zip(&slow).enumerate() {
+            assert!((a - b).abs() < 1e-12, "band {k}: {a} vs {b}");
         }
     }
 }

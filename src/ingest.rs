@@ -11,8 +11,11 @@
 //!   column.
 //! - Time comes from a column in seconds, or from a given sample rate. With a time column, the
 //!   sample rate is (n − 1) / (t_last − t_first), and every interval must lie within
-//!   [`IngestConfig::interval_tolerance`] of the median interval, so that a gap or irregular
-//!   logging is reported with its line instead of silently distorting the angle mapping.
+//!   [`IngestConfig::interval_tolerance`] of the median of the first [`MEDIAN_INTERVALS`]
+//!   intervals, so that a gap or irregular logging is reported with its line instead of
+//!   silently distorting the angle mapping.
+//! - [`CsvReader`] reads a file in chunks of rows in bounded memory (the streaming diagnosis
+//!   uses it); [`read_csv`] drives it to the end and keeps everything.
 //!
 //! ```
 //! use angle_diag::ingest::{read_csv, ColumnSpec, IngestConfig, TimeBase};
@@ -180,170 +183,356 @@ fn parse_cell(cell: &[u8]) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
-/// Reads a CSV with a header row. See the module docs for the conventions.
-pub fn read_csv<R: Read>(
-    reader: R,
-    path: &Path,
-    cfg: &IngestConfig,
-) -> Result<RawRecording, IngestError> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .buffer_capacity(1 << 20)
-        .from_reader(reader);
-    let mut record = csv::ByteRecord::new();
+/// Intervals whose median is the reference of the sampling check (see [`CsvReader`]).
+pub const MEDIAN_INTERVALS: usize = 1024;
 
-    // Header.
-    let got = rdr
-        .read_byte_record(&mut record)
-        .map_err(|e| csv_error(path, &e))?;
-    if !got || (record.len() == 1 && record[0].trim_ascii().is_empty()) {
-        return Err(IngestError::Empty {
-            path: path.to_path_buf(),
-        });
+/// Rows of a CSV as read by [`CsvReader::read_chunk`], before angle calibration.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RawChunk {
+    /// Sample times, seconds; empty without a time column.
+    pub time_s: Vec<f64>,
+    /// Acceleration, as in the file.
+    pub accel: Vec<f64>,
+    /// Angle channel, as in the file.
+    pub angle_raw: Vec<f64>,
+}
+
+impl RawChunk {
+    /// Rows held.
+    pub fn len(&self) -> usize {
+        self.accel.len()
     }
-    let mut header = Vec::with_capacity(record.len());
-    for (i, f) in record.iter().enumerate() {
-        let f = if i == 0 {
-            f.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(f)
-        } else {
-            f
+
+    /// True when no row is held.
+    pub fn is_empty(&self) -> bool {
+        self.accel.is_empty()
+    }
+
+    /// Empties the chunk, keeping its buffers.
+    pub fn clear(&mut self) {
+        self.time_s.clear();
+        self.accel.clear();
+        self.angle_raw.clear();
+    }
+}
+
+/// A CSV read in chunks of rows, in memory that does not grow with the file: the header is
+/// read and the columns resolved at construction, then [`CsvReader::read_chunk`] hands out
+/// rows. Every check of [`read_csv`] is made on the way, with the line that fails.
+///
+/// Time checks: every time must exceed the one before; every sampling interval must lie
+/// within [`IngestConfig::interval_tolerance`] of the median of the first
+/// [`MEDIAN_INTERVALS`] intervals (of all of them in a shorter file): a longer interval is a
+/// gap ([`IngestError::TimeGap`], with its start, length and number of missing samples), a
+/// shorter one irregular sampling ([`IngestError::IrregularSampling`]).
+pub struct CsvReader<R: Read> {
+    rdr: csv::Reader<R>,
+    record: csv::ByteRecord,
+    path: std::path::PathBuf,
+    header: Vec<String>,
+    accel_col: usize,
+    angle_col: usize,
+    time_col: Option<usize>,
+    fixed_rate_hz: Option<f64>,
+    tolerance: f64,
+    rows: u64,
+    first_t: f64,
+    last_t: Option<f64>,
+    median_dt: Option<f64>,
+    /// The first intervals, (line, time, interval), until their median is known.
+    early: Vec<(u64, f64, f64)>,
+    done: bool,
+}
+
+impl<R: Read> std::fmt::Debug for CsvReader<R> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CsvReader")
+            .field("path", &self.path)
+            .field("rows", &self.rows)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<R: Read> CsvReader<R> {
+    /// Reads the header and resolves the columns. `path` only names the file in errors.
+    ///
+    /// # Errors
+    ///
+    /// [`IngestError::Empty`], [`IngestError::Csv`] (a header that is not text),
+    /// [`IngestError::UnknownColumn`], [`IngestError::ColumnOutOfRange`],
+    /// [`IngestError::BadSampleRate`], [`IngestError::NoTimeBase`].
+    pub fn new(reader: R, path: &Path, cfg: &IngestConfig) -> Result<Self, IngestError> {
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .buffer_capacity(1 << 20)
+            .from_reader(reader);
+        let mut record = csv::ByteRecord::new();
+        let got = rdr
+            .read_byte_record(&mut record)
+            .map_err(|e| csv_error(path, &e))?;
+        if !got || (record.len() == 1 && record[0].trim_ascii().is_empty()) {
+            return Err(IngestError::Empty {
+                path: path.to_path_buf(),
+            });
+        }
+        let mut header = Vec::with_capacity(record.len());
+        for (i, f) in record.iter().enumerate() {
+            let f = if i == 0 {
+                f.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(f)
+            } else {
+                f
+            };
+            let text = std::str::from_utf8(f).ok().filter(|t| {
+                !t.chars()
+                    .any(|c| c.is_control() && c != '\t' && c != '\r' && c != '\n')
+            });
+            let Some(text) = text else {
+                return Err(IngestError::Csv {
+                    path: path.to_path_buf(),
+                    line: 1,
+                    message: format!(
+                        "header field {} is not text (binary data or invalid UTF-8); expected a \
+                         CSV file with a header row naming the columns",
+                        i + 1
+                    ),
+                });
+            };
+            header.push(text.trim().to_string());
+        }
+        let accel_col = cfg.accel.resolve(&header, path, "acceleration")?;
+        let angle_col = cfg.angle.resolve(&header, path, "shaft angle")?;
+        let (time_col, fixed_rate_hz) = match &cfg.time {
+            TimeBase::Column(c) => (Some(c.resolve(&header, path, "time")?), None),
+            TimeBase::SampleRate(fs) => {
+                if !(fs.is_finite() && *fs > 0.0) {
+                    return Err(IngestError::BadSampleRate {
+                        sample_rate_hz: *fs,
+                    });
+                }
+                (None, Some(*fs))
+            }
+            TimeBase::Missing => {
+                return Err(IngestError::NoTimeBase {
+                    path: path.to_path_buf(),
+                })
+            }
         };
-        let s = std::str::from_utf8(f).map_err(|_| IngestError::Csv {
+        Ok(Self {
+            rdr,
+            record,
             path: path.to_path_buf(),
-            line: 1,
-            message: format!(
-                "header field {} is not valid UTF-8 text; is this a CSV file?",
-                i + 1
-            ),
-        })?;
-        header.push(s.trim().to_string());
+            header,
+            accel_col,
+            angle_col,
+            time_col,
+            fixed_rate_hz,
+            tolerance: cfg.interval_tolerance,
+            rows: 0,
+            first_t: 0.0,
+            last_t: None,
+            median_dt: None,
+            early: Vec::new(),
+            done: false,
+        })
     }
-    let ncols = header.len();
 
-    let accel_col = cfg.accel.resolve(&header, path, "acceleration")?;
-    let angle_col = cfg.angle.resolve(&header, path, "shaft angle")?;
-    let time_col = match &cfg.time {
-        TimeBase::Column(c) => Some(c.resolve(&header, path, "time")?),
-        TimeBase::SampleRate(fs) => {
-            if !(fs.is_finite() && *fs > 0.0) {
-                return Err(IngestError::BadSampleRate {
-                    sample_rate_hz: *fs,
+    /// The header names of the columns used: time (if any), acceleration, angle.
+    pub fn columns(&self) -> [Option<String>; 3] {
+        let name = |c: usize| Some(self.header[c].clone());
+        [
+            self.time_col.and_then(name),
+            name(self.accel_col),
+            name(self.angle_col),
+        ]
+    }
+
+    /// Data rows read so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The sample rate, Hz: the given one, or (rows − 1) / (last time − first time) over the
+    /// rows read so far (final once [`CsvReader::read_chunk`] has returned 0).
+    pub fn sample_rate_hz(&self) -> f64 {
+        match (self.fixed_rate_hz, self.last_t) {
+            (Some(fs), _) => fs,
+            (None, Some(t)) if self.rows > 1 => (self.rows - 1) as f64 / (t - self.first_t),
+            _ => f64::NAN,
+        }
+    }
+
+    /// Appends up to `max_rows` rows to `out` and returns how many; 0 at the end of the file.
+    ///
+    /// # Errors
+    ///
+    /// [`IngestError::Csv`], [`IngestError::Ragged`], [`IngestError::BadNumber`] (NaN, inf,
+    /// empty or non-numeric), [`IngestError::TimeNotIncreasing`], [`IngestError::TimeGap`],
+    /// [`IngestError::IrregularSampling`], and at the end [`IngestError::NoData`].
+    pub fn read_chunk(
+        &mut self,
+        max_rows: usize,
+        out: &mut RawChunk,
+    ) -> Result<usize, IngestError> {
+        if self.done {
+            return Ok(0);
+        }
+        let mut got = 0;
+        while got < max_rows {
+            match self.rdr.read_byte_record(&mut self.record) {
+                Ok(true) => {}
+                Ok(false) => {
+                    self.done = true;
+                    break;
+                }
+                Err(e) => return Err(csv_error(&self.path, &e)),
+            }
+            let record = &self.record;
+            let line = record.position().map(|p| p.line()).unwrap_or(0);
+            if record.len() != self.header.len() {
+                // A trailing blank line reads as one empty field: skip it.
+                if record.len() == 1 && record[0].trim_ascii().is_empty() {
+                    continue;
+                }
+                return Err(IngestError::Ragged {
+                    path: self.path.clone(),
+                    line,
+                    expected: self.header.len(),
+                    found: record.len(),
                 });
             }
-            None
+            let cell = |c: usize| parse_cell(&record[c]).ok_or_else(|| self.bad(line, c));
+            let a = cell(self.accel_col)?;
+            let g = cell(self.angle_col)?;
+            if let Some(tc) = self.time_col {
+                let t = cell(tc)?;
+                self.check_time(line, t)?;
+                out.time_s.push(t);
+            }
+            out.accel.push(a);
+            out.angle_raw.push(g);
+            self.rows += 1;
+            got += 1;
         }
-        TimeBase::Missing => {
-            return Err(IngestError::NoTimeBase {
-                path: path.to_path_buf(),
-            })
+        if self.done {
+            if self.rows == 0 || (self.time_col.is_some() && self.rows < 2) {
+                return Err(IngestError::NoData {
+                    path: self.path.clone(),
+                });
+            }
+            self.settle_median()?;
         }
-    };
+        Ok(got)
+    }
 
-    let mut time_s = Vec::new();
-    let mut accel = Vec::new();
-    let mut angle_raw = Vec::new();
-    let bad = |line: u64, col: usize, cell: &[u8]| {
+    fn bad(&self, line: u64, col: usize) -> IngestError {
+        let cell = &self.record[col];
         let mut value = String::from_utf8_lossy(cell).into_owned();
         if value.chars().count() > 40 {
             value = value.chars().take(40).collect::<String>() + "…";
         }
         IngestError::BadNumber {
-            path: path.to_path_buf(),
+            path: self.path.clone(),
             line,
-            column: header[col].clone(),
+            column: self.header[col].clone(),
             value,
         }
-    };
-    loop {
-        match rdr.read_byte_record(&mut record) {
-            Ok(true) => {}
-            Ok(false) => break,
-            Err(e) => return Err(csv_error(path, &e)),
-        }
-        let line = record.position().map(|p| p.line()).unwrap_or(0);
-        if record.len() != ncols {
-            // A trailing blank line reads as one empty field: skip it.
-            if record.len() == 1 && record[0].trim_ascii().is_empty() {
-                continue;
-            }
-            return Err(IngestError::Ragged {
-                path: path.to_path_buf(),
+    }
+
+    #[inline]
+    fn check_time(&mut self, line: u64, t: f64) -> Result<(), IngestError> {
+        let Some(prev) = self.last_t else {
+            self.first_t = t;
+            self.last_t = Some(t);
+            return Ok(());
+        };
+        if t <= prev {
+            return Err(IngestError::TimeNotIncreasing {
+                path: self.path.clone(),
                 line,
-                expected: ncols,
-                found: record.len(),
+                time_s: t,
+                previous_s: prev,
             });
         }
-        let a = parse_cell(&record[accel_col])
-            .ok_or_else(|| bad(line, accel_col, &record[accel_col]))?;
-        let g = parse_cell(&record[angle_col])
-            .ok_or_else(|| bad(line, angle_col, &record[angle_col]))?;
-        if let Some(tc) = time_col {
-            let t = parse_cell(&record[tc]).ok_or_else(|| bad(line, tc, &record[tc]))?;
-            if let Some(&prev) = time_s.last() {
-                if t <= prev {
-                    return Err(IngestError::TimeNotIncreasing {
-                        path: path.to_path_buf(),
-                        line,
-                        time_s: t,
-                        previous_s: prev,
-                    });
+        self.last_t = Some(t);
+        let dt = t - prev;
+        match self.median_dt {
+            Some(m) => self.check_interval(line, t, dt, m),
+            None => {
+                self.early.push((line, t, dt));
+                if self.early.len() >= MEDIAN_INTERVALS {
+                    self.settle_median()?;
                 }
+                Ok(())
             }
-            time_s.push(t);
         }
-        accel.push(a);
-        angle_raw.push(g);
-    }
-    if accel.is_empty() {
-        return Err(IngestError::NoData {
-            path: path.to_path_buf(),
-        });
     }
 
-    let sample_rate_hz = match (&cfg.time, time_col) {
-        (TimeBase::SampleRate(fs), _) => {
-            time_s = (0..accel.len()).map(|i| i as f64 / fs).collect();
-            *fs
+    /// Fixes the reference interval from the intervals held and checks them.
+    fn settle_median(&mut self) -> Result<(), IngestError> {
+        if self.median_dt.is_some() || self.early.is_empty() {
+            return Ok(());
         }
-        _ => check_uniform(&time_s, path, cfg.interval_tolerance)?,
-    };
-    let name = |c: usize| Some(header[c].clone());
-    Ok(RawRecording {
-        time_s,
-        accel,
-        angle_raw,
-        sample_rate_hz,
-        columns: [time_col.and_then(name), name(accel_col), name(angle_col)],
-    })
-}
-
-/// Checks that sampling is uniform and returns the sample rate. Line numbers assume one header
-/// line and one line per row.
-fn check_uniform(time_s: &[f64], path: &Path, tolerance: f64) -> Result<f64, IngestError> {
-    if time_s.len() < 2 {
-        return Err(IngestError::NoData {
-            path: path.to_path_buf(),
-        });
+        let mut dts: Vec<f64> = self.early.iter().map(|e| e.2).collect();
+        let mid = dts.len() / 2;
+        let m = *dts.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+        self.median_dt = Some(m);
+        for (line, t, dt) in std::mem::take(&mut self.early) {
+            self.check_interval(line, t, dt, m)?;
+        }
+        Ok(())
     }
-    let mut dts: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).collect();
-    let mid = dts.len() / 2;
-    let median = *dts.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-    for (i, w) in time_s.windows(2).enumerate() {
-        let dt = w[1] - w[0];
-        if (dt - median).abs() > tolerance * median {
-            return Err(IngestError::IrregularSampling {
-                path: path.to_path_buf(),
-                line: i as u64 + 3,
-                time_s: w[1],
+
+    #[inline]
+    fn check_interval(&self, line: u64, t: f64, dt: f64, median: f64) -> Result<(), IngestError> {
+        if (dt - median).abs() <= self.tolerance * median {
+            return Ok(());
+        }
+        if dt > median {
+            Err(IngestError::TimeGap {
+                path: self.path.clone(),
+                line,
+                from_s: t - dt,
+                to_s: t,
+                missing: (dt / median).round() as u64 - 1,
+                median_s: median,
+            })
+        } else {
+            Err(IngestError::IrregularSampling {
+                path: self.path.clone(),
+                line,
+                time_s: t,
                 interval_s: dt,
                 median_s: median,
-                tolerance_pct: tolerance * 100.0,
-            });
+                tolerance_pct: self.tolerance * 100.0,
+            })
         }
     }
-    let span = time_s[time_s.len() - 1] - time_s[0];
-    Ok((time_s.len() - 1) as f64 / span)
+}
+
+/// Reads a CSV with a header row into memory. See the module docs for the conventions and
+/// [`CsvReader`] (which this drives to the end) for the checks.
+pub fn read_csv<R: Read>(
+    reader: R,
+    path: &Path,
+    cfg: &IngestConfig,
+) -> Result<RawRecording, IngestError> {
+    let mut rdr = CsvReader::new(reader, path, cfg)?;
+    let mut all = RawChunk::default();
+    while rdr.read_chunk(1 << 16, &mut all)? > 0 {}
+    let sample_rate_hz = rdr.sample_rate_hz();
+    if rdr.fixed_rate_hz.is_some() {
+        all.time_s = (0..all.accel.len())
+            .map(|i| i as f64 / sample_rate_hz)
+            .collect();
+    }
+    Ok(RawRecording {
+        time_s: all.time_s,
+        accel: all.accel,
+        angle_raw: all.angle_raw,
+        sample_rate_hz,
+        columns: rdr.columns(),
+    })
 }
 
 #[cfg(test)]
@@ -439,7 +628,14 @@ mod tests {
         }
         let e = read(&s, &cfg_time()).unwrap_err();
         assert!(
-            matches!(e, IngestError::IrregularSampling { line: 52, .. }),
+            matches!(
+                e,
+                IngestError::TimeGap {
+                    line: 52,
+                    missing: 5,
+                    ..
+                }
+            ),
             "{e}"
         );
     }

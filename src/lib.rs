@@ -17,6 +17,7 @@ pub mod plot;
 pub mod recording;
 pub mod report;
 pub mod sim;
+pub mod stream;
 pub mod synth;
 
 pub use bearing::{BearingGeometry, CharacteristicAngles, FaultKind, Orders};

@@ -1,0 +1,555 @@
+//! Streaming diagnosis: the pipeline of [`crate::diagnose`] over a recording pushed in
+//! chunks, in memory that does not grow with the recording.
+//!
+//! [`StreamDiagnoser`] takes the acceleration and the calibrated shaft angle chunk by chunk
+//! (the CLI parses the CSV in chunks and pushes them; the library reads no file) and gives the
+//! same [`Diagnosis`] as [`crate::diagnose::diagnose`] would on the whole recording:
+//!
+//! 1. **The selection prefix.** The first [`StreamConfig::selection_samples`] samples (default
+//!    2²¹, 42 s at 50 kHz, 11.6 min at 3 kHz) are held in memory. On them run the stages that
+//!    need a view of the whole signal: the automatic band search ([`crate::band`]), the dwell
+//!    threshold (5 % of the 95th percentile of |speed|, [`crate::angle`]) and the pass-peak
+//!    chunk length M (the median number of samples per band and pass,
+//!    [`crate::histogram::median_samples_per_band_pass`]). A recording no longer than the prefix
+//!    gets exactly the in-memory values; a longer one gets the values of its first
+//!    `selection_samples` samples. The first `selection_samples` are used, not samples spread
+//!    over the file, so that standard input works the same as a file. The prefix must
+//!    therefore contain shaft motion: a recording that starts with a long standstill needs a
+//!    larger prefix (or a fixed `--band`, which still needs motion in the prefix for the dwell
+//!    threshold).
+//! 2. **The stream.** Every sample, the prefix first, then flows through:
+//!    - the band-pass, zero-phase in overlapped chunks ([`crate::filter::ZeroPhaseStream`],
+//!      overlap from the filter's slowest pole);
+//!    - the amplitude, in the envelope detector's own blocks
+//!      ([`crate::amplitude::AmplitudeStream`]);
+//!    - the angle: unwrapping with carried state ([`crate::angle::Unwrapper`], applied as the
+//!      samples arrive), smoothing and speed in overlapped windows
+//!      ([`crate::angle::SmoothedAngleStream`]), direction against the dwell threshold, pass
+//!      segmentation ([`crate::angle::PassTracker`]);
+//!    - the end guards, and the histogram ([`crate::histogram::HistogramAccumulator`]).
+//! 3. **The tail.** Peaks, matching and the explanation run on the finished histogram, in the
+//!    same function as the in-memory diagnosis.
+//!
+//! The median speed in the motion summary is taken from a histogram of |speed| in bins of
+//! 0.1 % (relative), so it is exact to 0.05 %.
+//!
+//! # Memory
+//! The prefix (two `f64` per sample: 32 MiB by default) plus the band search on it, then a
+//! few chunks of samples in the stages, a few numbers per band of angle traversed, and the
+//! pass-peak samples of the bands the shaft is in. None of it grows with the recording.
+//!
+//! ```
+//! use angle_diag::diagnose::{diagnose, BandChoice, DiagnoseConfig};
+//! use angle_diag::stream::{StreamConfig, StreamDiagnoser};
+//! use angle_diag::synth::{generate, MotionProfile, SynthConfig};
+//!
+//! let synth = SynthConfig {
+//!     profile: MotionProfile::Trapezoidal { speed_rpm: 6.0, stroke_s: 4.0, dwell_s: 1.0, ramp_s: 0.0 },
+//!     duration_s: 10.0,
+//!     sample_rate_hz: 5000.0,
+//!     resonance_hz: 1500.0,
+//!     ..SynthConfig::default()
+//! };
+//! let rec = generate(&synth).unwrap().recording;
+//! let mut cfg = DiagnoseConfig::new(synth.geometry);
+//! cfg.band = BandChoice::Fixed { lo_hz: 1000.0, hi_hz: 2000.0 };
+//! let stream = StreamConfig { chunk_samples: 4096, ..StreamConfig::default() };
+//! let mut s = StreamDiagnoser::new(rec.sample_rate_hz, &cfg, &stream).unwrap();
+//! for (a, g) in rec.accel.chunks(1000).zip(rec.shaft_angle_deg.chunks(1000)) {
+//!     s.push(a, g).unwrap();
+//! }
+//! let streamed = s.finish().unwrap();
+//! assert_eq!(streamed.verdict, diagnose(&rec, &cfg).unwrap().verdict);
+//! ```
+
+use std::collections::VecDeque;
+
+use crate::amplitude::AmplitudeStream;
+use crate::angle::{self, classify, Direction, PassTracker, SmoothedAngleStream, Unwrapper};
+use crate::diagnose::{
+    check_settings, choose_band, conclude, end_guard_samples, peak_config, resolve_band,
+    BandOutcome, DiagnoseConfig, Diagnosis, MotionStats,
+};
+use crate::error::DiagnoseError;
+use crate::filter::{butterworth_bandpass, ZeroPhaseStream};
+use crate::histogram::{median_samples_per_band_pass, HistogramAccumulator};
+use crate::peaks::PeakConfig;
+
+/// Settings of the streaming diagnosis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StreamConfig {
+    /// Samples per chunk of the filter and angle stages (each stage raises it to four of its
+    /// overlaps). Default 2¹⁸ = 262 144.
+    pub chunk_samples: usize,
+    /// Samples at the start of the recording on which the band is chosen and the dwell
+    /// threshold and pass-peak chunk length are measured (see the module docs). Default 2²¹.
+    pub selection_samples: usize,
+}
+
+impl Default for StreamConfig {
+    fn default() -> Self {
+        Self {
+            chunk_samples: 1 << 18,
+            selection_samples: 1 << 21,
+        }
+    }
+}
+
+/// A buffer of a stream that hands out windows: a core of `core` samples with `margin`
+/// samples of context on each side (clipped at the record's start and, once the stream has
+/// ended, at its end). Shared by the streaming stages.
+#[derive(Debug, Clone)]
+pub struct OverlapBuffer {
+    core: usize,
+    margin: usize,
+    buf: Vec<f64>,
+    buf_start: usize,
+    written: usize,
+}
+
+/// One window of an [`OverlapBuffer`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// First sample of the window (stream index).
+    pub start: usize,
+    /// Samples in the window.
+    pub len: usize,
+    /// Offset of the core in the window.
+    pub core_offset: usize,
+    /// Samples in the core.
+    pub core_len: usize,
+}
+
+impl OverlapBuffer {
+    /// Windows of `core` samples (at least 1) with `margin` samples of context.
+    pub fn new(core: usize, margin: usize) -> Self {
+        Self {
+            core: core.max(1),
+            margin,
+            buf: Vec::new(),
+            buf_start: 0,
+            written: 0,
+        }
+    }
+
+    /// The context on each side, samples.
+    pub fn margin(&self) -> usize {
+        self.margin
+    }
+
+    /// Appends samples.
+    pub fn push(&mut self, x: &[f64]) {
+        self.buf.extend_from_slice(x);
+    }
+
+    /// The next window whose core can be computed: one with its full right context, or, at
+    /// the end of the stream (`eof`), the rest.
+    pub fn next_window(&self, eof: bool) -> Option<Window> {
+        let total = self.buf_start + self.buf.len();
+        if self.written >= total {
+            return None;
+        }
+        let start = self.written.saturating_sub(self.margin);
+        let core_end = self.written + self.core;
+        let end = if core_end + self.margin <= total {
+            core_end + self.margin
+        } else if eof {
+            total
+        } else {
+            return None;
+        };
+        Some(Window {
+            start,
+            len: end - start,
+            core_offset: self.written - start,
+            core_len: core_end.min(total) - self.written,
+        })
+    }
+
+    /// The samples of a window.
+    pub fn slice(&self, w: &Window) -> &[f64] {
+        &self.buf[w.start - self.buf_start..w.start - self.buf_start + w.len]
+    }
+
+    /// Marks a window's core as done and drops the samples no later window needs.
+    pub fn consume(&mut self, w: &Window) {
+        self.written = w.start + w.core_offset + w.core_len;
+        let keep_from = self.written.saturating_sub(self.margin);
+        if keep_from > self.buf_start {
+            self.buf.drain(..keep_from - self.buf_start);
+            self.buf_start = keep_from;
+        }
+    }
+}
+
+/// The median of positive numbers from a histogram in log-spaced bins of 0.1 %: constant
+/// memory, exact to half a bin.
+#[derive(Debug, Clone)]
+struct LogMedian {
+    counts: Vec<u64>,
+    total: u64,
+}
+
+const LOG_MEDIAN_MIN: f64 = 1e-9;
+const LOG_MEDIAN_STEP: f64 = 0.001;
+const LOG_MEDIAN_BINS: usize = 48_000;
+
+impl LogMedian {
+    fn new() -> Self {
+        Self {
+            counts: vec![0; LOG_MEDIAN_BINS],
+            total: 0,
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, v: f64) {
+        let k = ((v / LOG_MEDIAN_MIN).ln() / LOG_MEDIAN_STEP).max(0.0) as usize;
+        self.counts[k.min(LOG_MEDIAN_BINS - 1)] += 1;
+        self.total += 1;
+    }
+
+    /// The value of rank `total / 2` (as the in-memory median picks it), at its bin's centre.
+    fn median(&self) -> f64 {
+        if self.total == 0 {
+            return 0.0;
+        }
+        let rank = self.total / 2;
+        let mut seen = 0;
+        for (k, &c) in self.counts.iter().enumerate() {
+            seen += c;
+            if seen > rank {
+                return LOG_MEDIAN_MIN * ((k as f64 + 0.5) * LOG_MEDIAN_STEP).exp();
+            }
+        }
+        0.0
+    }
+}
+
+/// The stages after the prefix.
+struct Running {
+    filter: ZeroPhaseStream,
+    amplitude: AmplitudeStream,
+    angle: SmoothedAngleStream,
+    threshold_deg_s: f64,
+    passes: PassTracker,
+    histogram: HistogramAccumulator,
+    band: BandOutcome,
+    peak_cfg: PeakConfig,
+    /// End guard at the start, and its largest value at the end (before the record's length
+    /// is known).
+    guard_start: usize,
+    guard_end_max: usize,
+    filtered: Vec<f64>,
+    amp_out: Vec<f64>,
+    angle_out: Vec<(f64, f64)>,
+    amp_queue: VecDeque<f64>,
+    angle_queue: VecDeque<(f64, f64)>,
+    /// Index of the next sample to go into the histogram.
+    next: usize,
+    dwell: usize,
+    range: [f64; 2],
+    speeds: LogMedian,
+    by_direction: [usize; 2],
+    travel_deg: f64,
+}
+
+/// The streaming diagnosis (see the module docs): push chunks, then finish.
+pub struct StreamDiagnoser {
+    cfg: DiagnoseConfig,
+    stream: StreamConfig,
+    sample_rate_hz: f64,
+    unwrap: Unwrapper,
+    prefix_accel: Vec<f64>,
+    prefix_angle: Vec<f64>,
+    pushed: usize,
+    min_len: usize,
+    running: Option<Running>,
+}
+
+impl std::fmt::Debug for StreamDiagnoser {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StreamDiagnoser")
+            .field("sample_rate_hz", &self.sample_rate_hz)
+            .field("pushed", &self.pushed)
+            .field("running", &self.running.is_some())
+            .finish_non_exhaustive()
+    }
+}
+
+impl StreamDiagnoser {
+    /// Checks the settings against the sample rate and prepares the stream.
+    ///
+    /// # Errors
+    ///
+    /// As [`crate::diagnose::diagnose`] for the settings; [`DiagnoseError::Setting`] for a
+    /// chunk or selection size of zero.
+    pub fn new(
+        sample_rate_hz: f64,
+        cfg: &DiagnoseConfig,
+        stream: &StreamConfig,
+    ) -> Result<Self, DiagnoseError> {
+        check_settings(cfg, sample_rate_hz)?;
+        if stream.chunk_samples == 0 || stream.selection_samples == 0 {
+            return Err(DiagnoseError::Setting {
+                name: "stream chunk",
+                value: format!("{stream:?}"),
+                expected: "chunk_samples and selection_samples of at least 1",
+            });
+        }
+        let (band_hz, _) = resolve_band(cfg.band, sample_rate_hz)?;
+        let min_len =
+            butterworth_bandpass(cfg.filter_order, band_hz[0], band_hz[1], sample_rate_hz)?
+                .min_len();
+        Ok(Self {
+            cfg: cfg.clone(),
+            stream: *stream,
+            sample_rate_hz,
+            unwrap: Unwrapper::default(),
+            prefix_accel: Vec::new(),
+            prefix_angle: Vec::new(),
+            pushed: 0,
+            min_len,
+            running: None,
+        })
+    }
+
+    /// Samples pushed so far.
+    pub fn samples(&self) -> usize {
+        self.pushed
+    }
+
+    /// Takes the next samples: acceleration and calibrated shaft angle in degrees (possibly
+    /// wrapped), of equal length.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::LengthMismatch`], [`DiagnoseError::NonFinite`] (with the sample's index
+    /// in the recording), and, when the prefix is complete, the errors of the band search and
+    /// the angle stage ([`DiagnoseError::ShaftStill`] when the prefix never moves).
+    pub fn push(&mut self, accel: &[f64], shaft_angle_deg: &[f64]) -> Result<(), DiagnoseError> {
+        if accel.len() != shaft_angle_deg.len() {
+            return Err(DiagnoseError::LengthMismatch {
+                accel: accel.len(),
+                angle: shaft_angle_deg.len(),
+            });
+        }
+        if let Some(i) = accel.iter().position(|a| !a.is_finite()) {
+            return Err(DiagnoseError::NonFinite {
+                channel: "acceleration",
+                index: self.pushed + i,
+            });
+        }
+        if let Some(i) = shaft_angle_deg.iter().position(|a| !a.is_finite()) {
+            return Err(DiagnoseError::NonFinite {
+                channel: "shaft angle",
+                index: self.pushed + i,
+            });
+        }
+        let unwrapped: Vec<f64> = shaft_angle_deg
+            .iter()
+            .map(|&a| self.unwrap.next(a))
+            .collect();
+        self.pushed += accel.len();
+        if self.running.is_none() {
+            self.prefix_accel.extend_from_slice(accel);
+            self.prefix_angle.extend_from_slice(&unwrapped);
+            if self.prefix_accel.len() >= self.stream.selection_samples {
+                self.start(false)?;
+            }
+            return Ok(());
+        }
+        self.feed(accel, &unwrapped, false)
+    }
+
+    /// Ends the stream and returns the diagnosis.
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::TooShort`] for a recording shorter than the filter needs, and the
+    /// errors of [`StreamDiagnoser::push`].
+    pub fn finish(mut self) -> Result<Diagnosis, DiagnoseError> {
+        if self.running.is_none() {
+            if self.pushed < self.min_len {
+                return Err(DiagnoseError::TooShort {
+                    samples: self.pushed,
+                    needed: self.min_len,
+                });
+            }
+            self.start(true)?;
+        }
+        self.feed(&[], &[], true)?;
+        let n = self.pushed;
+        let run = self.running.take().expect("started above");
+        let stats = MotionStats {
+            angle_range_deg: run.range,
+            median_speed_deg_s: run.speeds.median(),
+            passes_by_direction: run.by_direction,
+            travel_deg: run.travel_deg,
+            wraps: self.unwrap.wraps(),
+            dwell_fraction: run.dwell as f64 / n as f64,
+        };
+        let hist = run.histogram.finish()?;
+        Ok(conclude(
+            &self.cfg,
+            &run.peak_cfg,
+            hist,
+            &stats,
+            run.band,
+            self.sample_rate_hz,
+            n,
+        ))
+    }
+
+    /// Runs the prefix stages and starts the stream. `eof`: the prefix is the whole recording.
+    fn start(&mut self, eof: bool) -> Result<(), DiagnoseError> {
+        let fs = self.sample_rate_hz;
+        let cfg = &self.cfg;
+        let shaft = angle::process(&self.prefix_angle, fs, &cfg.angle)?;
+        let mut peak_cfg = peak_config(cfg);
+        let (band_hz, band_source, band_selection) =
+            choose_band(&self.prefix_accel, fs, &shaft, cfg, &mut peak_cfg)?;
+        let filter = butterworth_bandpass(cfg.filter_order, band_hz[0], band_hz[1], fs)?;
+
+        // Lower bound of the record's length: exact when the prefix is the whole of it.
+        let n_known = self.prefix_accel.len();
+        let guard_start = end_guard_samples(band_hz[0], fs, n_known);
+        let guard_end_max = end_guard_samples(band_hz[0], fs, usize::MAX);
+        let mut direction = shaft.direction.clone();
+        let np = direction.len();
+        direction[..guard_start.min(np)].fill(Direction::Dwell);
+        if eof {
+            direction[np - guard_start.min(np)..].fill(Direction::Dwell);
+        }
+        let chunk_len = if cfg.histogram.statistic == crate::histogram::BandStatistic::PassPeak {
+            median_samples_per_band_pass(
+                &shaft.angle_deg,
+                &direction,
+                &shaft.passes,
+                cfg.histogram.bin_width_deg,
+            )?
+        } else {
+            1.0
+        };
+        let half_width = angle::smoothing_half_width(&cfg.angle, fs, n_known);
+        let core = self.stream.chunk_samples;
+        self.running = Some(Running {
+            filter: ZeroPhaseStream::new(filter, core),
+            amplitude: AmplitudeStream::new(cfg.amplitude),
+            angle: SmoothedAngleStream::new(half_width, fs, core),
+            threshold_deg_s: shaft.dwell_threshold_deg_s,
+            passes: PassTracker::new(fs),
+            histogram: HistogramAccumulator::new(&cfg.histogram, chunk_len)?,
+            band: BandOutcome {
+                band_hz,
+                band_source,
+                band_selection,
+            },
+            peak_cfg,
+            guard_start,
+            guard_end_max,
+            filtered: Vec::new(),
+            amp_out: Vec::new(),
+            angle_out: Vec::new(),
+            amp_queue: VecDeque::new(),
+            angle_queue: VecDeque::new(),
+            next: 0,
+            dwell: 0,
+            range: [f64::INFINITY, f64::NEG_INFINITY],
+            speeds: LogMedian::new(),
+            by_direction: [0, 0],
+            travel_deg: 0.0,
+        });
+        drop(shaft);
+        let accel = std::mem::take(&mut self.prefix_accel);
+        let angle = std::mem::take(&mut self.prefix_angle);
+        // The prefix goes through the stages in chunks too, so it is never copied whole.
+        let step = self.stream.chunk_samples.max(1);
+        for (a, g) in accel.chunks(step).zip(angle.chunks(step)) {
+            self.feed(a, g, false)?;
+        }
+        Ok(())
+    }
+
+    /// Pushes samples through the stages and into the histogram, as far as they are final.
+    fn feed(&mut self, accel: &[f64], unwrapped: &[f64], eof: bool) -> Result<(), DiagnoseError> {
+        let n_total = self.pushed;
+        let run = self.running.as_mut().expect("started");
+        run.filtered.clear();
+        if eof {
+            run.filter.finish(&mut run.filtered)?;
+        } else {
+            run.filter.push(accel, &mut run.filtered)?;
+        }
+        run.amp_out.clear();
+        run.amplitude.push(&run.filtered, &mut run.amp_out);
+        if eof {
+            run.amplitude.finish(&mut run.amp_out);
+        }
+        run.amp_queue.extend(run.amp_out.iter().copied());
+        run.angle_out.clear();
+        if eof {
+            run.angle.finish(&mut run.angle_out);
+        } else {
+            run.angle.push(unwrapped, &mut run.angle_out);
+        }
+        run.angle_queue.extend(run.angle_out.iter().copied());
+
+        // Samples in the last guard are only known once the length is; hold them back.
+        let (limit, guard_end) = if eof {
+            let g = end_guard_samples(run.band.band_hz[0], self.sample_rate_hz, n_total);
+            (n_total, g)
+        } else {
+            (n_total.saturating_sub(run.guard_end_max), run.guard_end_max)
+        };
+        let ready = run.amp_queue.len().min(run.angle_queue.len());
+        let count = ready.min(limit.saturating_sub(run.next));
+        for _ in 0..count {
+            let i = run.next;
+            let amp = run.amp_queue.pop_front().expect("counted");
+            let (angle_deg, speed) = run.angle_queue.pop_front().expect("counted");
+            let dir = classify(speed, run.threshold_deg_s);
+            let (pass, done) = run.passes.push(i, dir, angle_deg);
+            if let Some(p) = done {
+                run.count_pass(&p);
+            }
+            if dir == Direction::Dwell {
+                run.dwell += 1;
+                run.next += 1;
+                continue;
+            }
+            // Before the end, `limit` keeps every sample clear of the last guard.
+            if i < run.guard_start || (eof && i + guard_end >= n_total) {
+                run.next += 1;
+                continue;
+            }
+            run.range[0] = run.range[0].min(angle_deg);
+            run.range[1] = run.range[1].max(angle_deg);
+            run.speeds.push(speed.abs());
+            run.histogram.push(
+                angle_deg,
+                amp,
+                dir,
+                pass.expect("a moving sample has a pass"),
+            );
+            run.next += 1;
+        }
+        if eof {
+            if let Some(p) = run.passes.finish() {
+                run.count_pass(&p);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Running {
+    fn count_pass(&mut self, p: &angle::Pass) {
+        match p.direction {
+            Direction::Forward => self.by_direction[0] += 1,
+            Direction::Reverse => self.by_direction[1] += 1,
+            Direction::Dwell => {}
+        }
+        self.travel_deg += (p.end_deg - p.start_deg).abs();
+    }
+}
