@@ -293,8 +293,7 @@ fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
         }
     }
 
-    let d = diagnose_streaming(&a.file, &ingest, &calibration, &cfg)
-        .with_context(|| format!("{}", a.file.display()))?;
+    let d = diagnose_streaming(&a.file, &ingest, &calibration, &cfg)?;
     let name = a.file.display().to_string();
 
     if let Some(p) = &a.png {
@@ -384,8 +383,11 @@ fn diagnose_streaming(
         let mut rate = f64::NAN;
         let push = |d: &mut StreamDiagnoser, c: &RawChunk| -> Result<()> {
             let angle = calibration.apply(&c.angle_raw)?;
-            d.push(&c.accel, &angle)?;
-            Ok(())
+            d.push(&c.accel, &angle)
+                .with_context(|| path.display().to_string())
+        };
+        let new = |rate: f64| {
+            StreamDiagnoser::new(rate, cfg, &stream).with_context(|| path.display().to_string())
         };
         for msg in rx.iter() {
             let (chunk, fs) = msg?;
@@ -398,7 +400,7 @@ fn diagnose_streaming(
                     prefix.accel.extend_from_slice(&chunk.accel);
                     prefix.angle_raw.extend_from_slice(&chunk.angle_raw);
                     if prefix.len() >= stream.selection_samples {
-                        let mut d = StreamDiagnoser::new(rate, cfg, &stream)?;
+                        let mut d = new(rate)?;
                         push(&mut d, &prefix)?;
                         prefix = RawChunk::default();
                         diag = Some(d);
@@ -409,12 +411,12 @@ fn diagnose_streaming(
         let d = match diag {
             Some(d) => d,
             None => {
-                let mut d = StreamDiagnoser::new(rate, cfg, &stream)?;
+                let mut d = new(rate)?;
                 push(&mut d, &prefix)?;
                 d
             }
         };
-        Ok(d.finish()?)
+        d.finish().with_context(|| path.display().to_string())
     })
 }
 

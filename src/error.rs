@@ -49,7 +49,7 @@ pub enum GeometryError {
 #[derive(Debug, Error)]
 pub enum IngestError {
     /// The file could not be opened or read.
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read (check the path and its permissions)")]
     Io {
         /// The file.
         path: PathBuf,
@@ -64,7 +64,7 @@ pub enum IngestError {
         path: PathBuf,
     },
     /// A header but no data.
-    #[error("{path}: has a header row but no data rows")]
+    #[error("{path}: has a header row but no data rows; expected one row of numbers per sample below the header")]
     NoData {
         /// The file.
         path: PathBuf,
@@ -107,7 +107,7 @@ pub enum IngestError {
         columns: usize,
     },
     /// A row with a different number of fields than the header.
-    #[error("{path}: line {line}: has {found} fields, the header has {expected}")]
+    #[error("{path}: line {line}: has {found} fields, the header has {expected}; every row needs one value per header column")]
     Ragged {
         /// The file.
         path: PathBuf,
@@ -153,9 +153,9 @@ pub enum IngestError {
     },
     /// A sampling interval much longer than the median: samples are missing.
     #[error(
-        "{path}: line {line}: a gap in time from {from_s} s to {to_s} s (about {missing} \
-         missing samples at the median interval {median_s} s); split the file at the gap, or \
-         fill it"
+        "{path}: line {line}: a gap in time from {from_s:.6} s to {to_s:.6} s (about {missing} \
+         missing samples at the median interval {median_s:.3e} s); split the file at the gap, \
+         or fill it"
     )]
     TimeGap {
         /// The file.
@@ -173,9 +173,10 @@ pub enum IngestError {
     },
     /// Sampling that is not uniform.
     #[error(
-        "{path}: line {line}: sampling interval {interval_s} s at t = {time_s} s departs from \
-         the median interval {median_s} s by more than {tolerance_pct}%; the recording has a gap \
-         or irregular sampling. Split the file at the gap, or resample it"
+        "{path}: line {line}: sampling interval {interval_s:.3e} s at t = {time_s:.6} s departs \
+         from the median interval {median_s:.3e} s by more than {tolerance_pct}%: the sampling is \
+         irregular. Resample the recording to a uniform rate, or pass --sample-rate HZ instead \
+         of --time-col if only the time stamps jitter"
     )]
     IrregularSampling {
         /// The file.
@@ -235,7 +236,7 @@ pub enum DiagnoseError {
     /// Too few samples to filter.
     #[error(
         "the recording has {samples} samples; at least {needed} are needed to run the band-pass \
-         filter"
+         filter: use a longer recording, or a lower --filter-order"
     )]
     TooShort {
         /// Samples present.

@@ -427,7 +427,15 @@ impl<R: Read> CsvReader<R> {
 
     fn bad(&self, line: u64, col: usize) -> IngestError {
         let cell = &self.record[col];
-        let mut value = String::from_utf8_lossy(cell).into_owned();
+        let Ok(text) = std::str::from_utf8(cell) else {
+            return IngestError::BadNumber {
+                path: self.path.clone(),
+                line,
+                column: self.header[col].clone(),
+                value: "bytes that are not text (binary data or invalid UTF-8)".into(),
+            };
+        };
+        let mut value = text.to_string();
         if value.chars().count() > 40 {
             value = value.chars().take(40).collect::<String>() + "…";
         }

@@ -1,5 +1,6 @@
 //! Integration tests, compiled as one binary (see STYLE: ripgrep's layout).
 
+mod bad_input;
 mod cli;
 mod pipeline;
 mod simulator;
