@@ -22,7 +22,7 @@ TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 
 "$BIN" synth --fault outer_race --profile paper --duration 58 --sample-rate 50000 \
-    --resonance 4000 --snr 6 --seed 21 --no-time --out "$TMP/cycle.csv" >/dev/null
+    --resonance 4000 --snr 6 --seed 21 --no-time --out "$TMP/cycle.csv" >/dev/null 2>&1
 tail -n +2 "$TMP/cycle.csv" > "$TMP/body.csv"
 head -n 1 "$TMP/cycle.csv" > "$TMP/header.csv"
 body_bytes=$(stat -c %s "$TMP/body.csv")

@@ -6,7 +6,9 @@
 //!
 //! Conventions:
 //! - Header names are compared after trimming spaces; a UTF-8 byte-order mark is ignored.
-//! - Cells are parsed with `fast-float2` from byte records (no UTF-8 validation of data rows);
+//! - Rows are split on commas in one large buffer (a row with a double quote goes through the
+//!   `csv` crate's quoting rules; quoted fields must not contain line breaks), and cells are
+//!   parsed with `fast-float2` from bytes (no UTF-8 validation of data rows);
 //!   surrounding spaces are allowed. NaN, inf and empty cells are errors, named by line and
 //!   column.
 //! - Time comes from a column in seconds, or from a given sample rate. With a time column, the
@@ -226,7 +228,9 @@ impl RawChunk {
 /// gap ([`IngestError::TimeGap`], with its start, length and number of missing samples), a
 /// shorter one irregular sampling ([`IngestError::IrregularSampling`]).
 pub struct CsvReader<R: Read> {
-    rdr: csv::Reader<R>,
+    lines: LineReader<R>,
+    /// 1-based number of the last line read.
+    line: u64,
     record: csv::ByteRecord,
     path: std::path::PathBuf,
     header: Vec<String>,
@@ -262,15 +266,20 @@ impl<R: Read> CsvReader<R> {
     /// [`IngestError::UnknownColumn`], [`IngestError::ColumnOutOfRange`],
     /// [`IngestError::BadSampleRate`], [`IngestError::NoTimeBase`].
     pub fn new(reader: R, path: &Path, cfg: &IngestConfig) -> Result<Self, IngestError> {
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .buffer_capacity(1 << 20)
-            .from_reader(reader);
+        let mut lines = LineReader::new(reader);
         let mut record = csv::ByteRecord::new();
-        let got = rdr
-            .read_byte_record(&mut record)
-            .map_err(|e| csv_error(path, &e))?;
+        let got = match lines.next_line().map_err(|e| read_error(path, 1, e))? {
+            Some((a, b)) => {
+                // The header may quote its names: the csv crate reads it.
+                let mut rdr = csv::ReaderBuilder::new()
+                    .has_headers(false)
+                    .flexible(true)
+                    .from_reader(&lines.buf[a..b]);
+                rdr.read_byte_record(&mut record)
+                    .map_err(|e| csv_error(path, &e))?
+            }
+            None => false,
+        };
         if !got || (record.len() == 1 && record[0].trim_ascii().is_empty()) {
             return Err(IngestError::Empty {
                 path: path.to_path_buf(),
@@ -319,7 +328,8 @@ impl<R: Read> CsvReader<R> {
             }
         };
         Ok(Self {
-            rdr,
+            lines,
+            line: 1,
             record,
             path: path.to_path_buf(),
             header,
@@ -379,33 +389,79 @@ impl<R: Read> CsvReader<R> {
         }
         let mut got = 0;
         while got < max_rows {
-            match self.rdr.read_byte_record(&mut self.record) {
-                Ok(true) => {}
-                Ok(false) => {
-                    self.done = true;
-                    break;
-                }
-                Err(e) => return Err(csv_error(&self.path, &e)),
+            let range = self
+                .lines
+                .next_line()
+                .map_err(|e| read_error(&self.path, self.line + 1, e))?;
+            let Some((start, end)) = range else {
+                self.done = true;
+                break;
+            };
+            self.line += 1;
+            let line = self.line;
+            let text = &self.lines.buf[start..end];
+            if text.trim_ascii().is_empty() {
+                continue;
             }
-            let record = &self.record;
-            let line = record.position().map(|p| p.line()).unwrap_or(0);
-            if record.len() != self.header.len() {
-                // A trailing blank line reads as one empty field: skip it.
-                if record.len() == 1 && record[0].trim_ascii().is_empty() {
-                    continue;
+            let ncols = self.header.len();
+            let cols = [
+                self.accel_col,
+                self.angle_col,
+                self.time_col.unwrap_or(usize::MAX),
+            ];
+            let mut vals = [0.0f64; 3];
+            let mut found = 0;
+            let mut bad: Option<usize> = None;
+            let mut take = |i: usize, f: &[u8], vals: &mut [f64; 3]| {
+                for (slot, &c) in cols.iter().enumerate() {
+                    if c == i {
+                        match parse_cell(f) {
+                            Some(v) => vals[slot] = v,
+                            None => {
+                                if bad.is_none() {
+                                    bad = Some(i);
+                                }
+                            }
+                        }
+                    }
                 }
+            };
+            if text.contains(&b'"') {
+                // Quoted fields: the csv crate's rules.
+                let mut rdr = csv::ReaderBuilder::new()
+                    .has_headers(false)
+                    .flexible(true)
+                    .from_reader(text);
+                rdr.read_byte_record(&mut self.record)
+                    .map_err(|e| csv_error(&self.path, &e))?;
+                for (i, f) in self.record.iter().enumerate() {
+                    take(i, f, &mut vals);
+                    found += 1;
+                }
+            } else {
+                for (i, f) in text.split(|&c| c == b',').enumerate() {
+                    take(i, f, &mut vals);
+                    found += 1;
+                }
+            }
+            if found != ncols {
                 return Err(IngestError::Ragged {
                     path: self.path.clone(),
                     line,
-                    expected: self.header.len(),
-                    found: record.len(),
+                    expected: ncols,
+                    found,
                 });
             }
-            let cell = |c: usize| parse_cell(&record[c]).ok_or_else(|| self.bad(line, c));
-            let a = cell(self.accel_col)?;
-            let g = cell(self.angle_col)?;
-            if let Some(tc) = self.time_col {
-                let t = cell(tc)?;
+            if let Some(col) = bad {
+                let cell = if text.contains(&b'"') {
+                    self.record[col].to_vec()
+                } else {
+                    text.split(|&c| c == b',').nth(col).unwrap_or(&[]).to_vec()
+                };
+                return Err(bad_number(&self.path, &self.header, line, col, &cell));
+            }
+            let [a, g, t] = vals;
+            if self.time_col.is_some() {
                 self.check_time(line, t)?;
                 out.time_s.push(t);
             }
@@ -423,28 +479,6 @@ impl<R: Read> CsvReader<R> {
             self.settle_median()?;
         }
         Ok(got)
-    }
-
-    fn bad(&self, line: u64, col: usize) -> IngestError {
-        let cell = &self.record[col];
-        let Ok(text) = std::str::from_utf8(cell) else {
-            return IngestError::BadNumber {
-                path: self.path.clone(),
-                line,
-                column: self.header[col].clone(),
-                value: "bytes that are not text (binary data or invalid UTF-8)".into(),
-            };
-        };
-        let mut value = text.to_string();
-        if value.chars().count() > 40 {
-            value = value.chars().take(40).collect::<String>() + "…";
-        }
-        IngestError::BadNumber {
-            path: self.path.clone(),
-            line,
-            column: self.header[col].clone(),
-            value,
-        }
     }
 
     #[inline]
@@ -514,6 +548,114 @@ impl<R: Read> CsvReader<R> {
                 median_s: median,
                 tolerance_pct: self.tolerance * 100.0,
             })
+        }
+    }
+}
+
+/// The error for a cell that is not a finite number, with the cell's text (cut at 40
+/// characters).
+fn bad_number(path: &Path, header: &[String], line: u64, col: usize, cell: &[u8]) -> IngestError {
+    let value = match std::str::from_utf8(cell) {
+        Ok(text) if text.chars().count() > 40 => text.chars().take(40).collect::<String>() + "…",
+        Ok(text) => text.to_string(),
+        Err(_) => "bytes that are not text (binary data or invalid UTF-8)".into(),
+    };
+    IngestError::BadNumber {
+        path: path.to_path_buf(),
+        line,
+        column: header[col].clone(),
+        value,
+    }
+}
+
+/// A read error: an over-long line is reported at its line, anything else as I/O.
+fn read_error(path: &Path, line: u64, e: std::io::Error) -> IngestError {
+    if e.kind() == std::io::ErrorKind::InvalidData {
+        IngestError::Csv {
+            path: path.to_path_buf(),
+            line,
+            message: e.to_string(),
+        }
+    } else {
+        IngestError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        }
+    }
+}
+
+/// Longest line accepted, bytes: a file without line breaks is not a CSV, and must not be read
+/// into memory whole.
+const MAX_LINE_BYTES: usize = 1 << 24;
+
+/// Lines of a reader, from one large buffer: the fast path of [`CsvReader`] (no per-field
+/// copies; one scan for the line end, one split on commas).
+struct LineReader<R> {
+    inner: R,
+    buf: Vec<u8>,
+    start: usize,
+    end: usize,
+    eof: bool,
+}
+
+impl<R: Read> LineReader<R> {
+    fn new(inner: R) -> Self {
+        Self {
+            inner,
+            buf: vec![0; 1 << 20],
+            start: 0,
+            end: 0,
+            eof: false,
+        }
+    }
+
+    /// The byte range in `buf` of the next line, without its line break; none at the end.
+    fn next_line(&mut self) -> std::io::Result<Option<(usize, usize)>> {
+        let mut searched = self.start;
+        loop {
+            if let Some(p) = self.buf[searched..self.end]
+                .iter()
+                .position(|&b| b == b'\n')
+            {
+                let a = self.start;
+                let b = searched + p;
+                self.start = b + 1;
+                return Ok(Some((a, b)));
+            }
+            if self.eof {
+                if self.start < self.end {
+                    let a = self.start;
+                    self.start = self.end;
+                    return Ok(Some((a, self.end)));
+                }
+                return Ok(None);
+            }
+            // Move the partial line to the front, grow if it fills the buffer, read more.
+            let partial = self.end - self.start;
+            self.buf.copy_within(self.start..self.end, 0);
+            self.start = 0;
+            self.end = partial;
+            searched = partial;
+            if self.end == self.buf.len() {
+                if self.buf.len() >= MAX_LINE_BYTES {
+                    return Err(std::io::Error::new(
+                        std::io::ErrorKind::InvalidData,
+                        "a line longer than 16 MiB: this is not a CSV file with one row per line",
+                    ));
+                }
+                self.buf.resize(self.buf.len() * 2, 0);
+            }
+            let got = loop {
+                match self.inner.read(&mut self.buf[self.end..]) {
+                    Ok(n) => break n,
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(e) => return Err(e),
+                }
+            };
+            if got == 0 {
+                self.eof = true;
+            }
+            self.end += got;
         }
     }
 }
@@ -667,5 +809,29 @@ mod tests {
     fn binary_junk_is_an_error_not_a_panic() {
         let junk: Vec<u8> = (0..2000u32).map(|i| (i * 7919 % 251) as u8).collect();
         assert!(read_csv(&junk[..], Path::new("x.bin"), &cfg_time()).is_err());
+    }
+
+    #[test]
+    fn quoted_cells_and_crlf_line_ends_read_as_plain_ones() {
+        let s = "time_s,acc,ang\r\n\"0\",\"1.5\",2\r\n0.5,2,3\r\n1.0, 3 ,4\r\n\r\n";
+        let r = read(s, &cfg_time()).unwrap();
+        assert_eq!(r.accel, vec![1.5, 2.0, 3.0]);
+        assert_eq!(r.angle_raw, vec![2.0, 3.0, 4.0]);
+        let e = read("time_s,acc,ang\n0,1,2\n\"0.5\",\"x\",3\n", &cfg_time()).unwrap_err();
+        assert!(
+            matches!(e, IngestError::BadNumber { line: 3, ref value, .. } if value == "x"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_file_without_line_breaks_is_refused_in_bounded_memory() {
+        let junk = vec![b'7'; MAX_LINE_BYTES + 10];
+        let e = read_csv(&junk[..], Path::new("one.csv"), &cfg_time()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("one.csv: line 1: a line longer than 16 MiB"),
+            "{e}"
+        );
     }
 }
