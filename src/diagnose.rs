@@ -8,6 +8,11 @@
 //! 5. [`crate::peaks`]: significant peaks and entry/exit groups;
 //! 6. [`crate::matching`]: group spacings against the characteristic angles, and the verdict.
 //!
+//! [`diagnose`] holds the recording in memory; [`crate::stream::StreamDiagnoser`] runs the same
+//! stages chunk by chunk in bounded memory (the CLI uses it), and both end in the same
+//! function for everything after the histogram (peaks, matching, motion summary,
+//! explanation).
+//!
 //! # Band
 //! Without an explicit band the pipeline chooses one ([`BandChoice::Auto`], the default): a
 //! kurtogram screen of candidate bands, then a re-score of the best few through the stages

@@ -216,7 +216,15 @@ pub fn build(
 /// The band index of an angle: band `k` covers `[k·w, (k+1)·w)`.
 #[inline]
 fn band_index(angle_deg: f64, inv_w: f64) -> i64 {
-    (angle_deg * inv_w).floor() as i64
+    // floor() by truncation: the baseline x86-64 target has no rounding instruction, and the
+    // libm call showed in profiles of the streaming diagnosis.
+    let x = angle_deg * inv_w;
+    let t = x as i64;
+    if (t as f64) > x {
+        t - 1
+    } else {
+        t
+    }
 }
 
 /// M, the median number of moving samples per band and pass (at least 1): the chunk length of
