@@ -21,6 +21,7 @@ pub mod recording;
 pub mod report;
 pub mod severity;
 pub mod sim;
+pub mod stream;
 pub mod synth;
 
 pub use bearing::{BearingGeometry, CharacteristicAngles, FaultKind, Orders};
