@@ -1,37 +1,48 @@
 //! The `angle-diag` command line. All I/O, messages and exit codes live here; the library
 //! never prints or exits.
 //!
-//! Exit codes:
-//! - 0: the command ran (for `diagnose`: whatever the verdict, unless `--fail-on-fault`);
-//! - 1: `diagnose --fail-on-fault` found a fault (any verdict but `none`);
-//! - 2: bad input, bad arguments or an I/O error; nothing half-written is left behind.
+//! Exit codes (also in `--help` and the README):
+//! - 0: the command ran (for `diagnose` and `batch`: whatever the verdicts, unless
+//!   `--fail-on-fault`);
+//! - 1: `--fail-on-fault` and a fault was found (any verdict but `none`);
+//! - 2: bad input, bad arguments or an I/O error; nothing half-written is left behind;
+//! - 3: `batch` only: one or more recordings could not be diagnosed (each is reported and
+//!   skipped; the others' results are written).
 
-use std::fs::File;
-use std::io::{self, BufReader, Read, Write};
-use std::path::{Path, PathBuf};
+use std::io::{self, Write};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use angle_diag::amplitude::AmplitudeKind;
 use angle_diag::angle::{AngleCalibration, AngleUnit};
 use angle_diag::bearing::BearingGeometry;
 use angle_diag::catalogue;
-use angle_diag::diagnose::{diagnose, BandChoice, DiagnoseConfig};
+use angle_diag::diagnose::{BandChoice, DiagnoseConfig};
 use angle_diag::histogram::BandStatistic;
-use angle_diag::ingest::{read_csv, ColumnSpec, IngestConfig, TimeBase};
+use angle_diag::ingest::{ColumnSpec, IngestConfig, TimeBase};
 use angle_diag::matching::Verdict;
 use angle_diag::plot::{band_png, histogram_png, BandFigure, HistogramFigure};
 use angle_diag::report;
-use angle_diag::Recording;
 
+#[path = "cli/batch.rs"]
+mod batch;
 #[path = "cli/io.rs"]
 mod cliio;
+#[path = "cli/progress.rs"]
+mod progress;
+#[path = "cli/run.rs"]
+mod run;
+#[path = "cli/settings.rs"]
+mod settings;
 #[path = "cli/simulate.rs"]
 mod simulate;
 #[path = "cli/synth.rs"]
 mod synth_cmd;
+
+use progress::{Progress, Verbosity};
 
 const DIAGNOSE_EXAMPLES: &str = "\
 Examples:
@@ -39,7 +50,13 @@ Examples:
       --time-col time_s --accel-col accel_y_m_s2 --angle-col shaft_angle_deg
   angle-diag diagnose pot.csv --balls 8 --ball-diameter 4 --pitch-diameter 34 \\
       --sample-rate 50000 --accel-col 0 --angle-col 1 --angle-unit volt \\
-      --deg-per-volt 36 --angle-offset=-170 --band 800:5000 --json - --png hist.png";
+      --deg-per-volt 36 --angle-offset=-170 --band 800:5000 --json - --png hist.png
+  # From standard input, exit code 1 if a fault is found:
+  logger-export | angle-diag diagnose - --bearing 6205 --sample-rate 25600 \\
+      --accel-col acc --angle-col enc_deg --fail-on-fault --quiet
+
+Exit codes: 0 diagnosed (whatever the verdict); 1 with --fail-on-fault, a fault was found;
+2 bad arguments, bad input or an I/O error (nothing half-written is left).";
 
 const ANGLES_EXAMPLES: &str = "\
 Examples:
@@ -47,13 +64,40 @@ Examples:
   angle-diag angles --balls 8 --ball-diameter 4 --pitch-diameter 34 --speed-rpm 1
   angle-diag angles --bearing cwru-de --speed-rpm 1797 --json -";
 
+const BEARINGS_EXAMPLES: &str = "\
+Examples:
+  angle-diag bearings
+  angle-diag bearings | grep -i estimated";
+
+const TOP_HELP: &str = "\
+Examples:
+  angle-diag diagnose rec.csv --bearing paper --time-col time_s --accel-col accel_y_m_s2 \\
+      --angle-col shaft_angle_deg
+  angle-diag batch logs/ --config loggers.toml --summary summary.csv
+  angle-diag angles --bearing 6205 --speed-rpm 1797
+  angle-diag <COMMAND> --help     (each command has its own examples)
+
+Exit codes:
+  0  the command ran (diagnose, batch: whatever the verdicts)
+  1  --fail-on-fault was given and a fault was found (any verdict but none)
+  2  bad arguments, bad input or an I/O error; nothing half-written is left behind
+  3  batch: one or more recordings could not be diagnosed (reported and skipped)
+A fault has its own code only on request (--fail-on-fault), so that scripts under set -e do
+not stop on a normal diagnosis.";
+
 /// Angle-domain diagnosis of rolling-element bearing faults on slow, oscillating and
 /// non-uniformly rotating shafts.
 #[derive(Parser)]
-#[command(name = "angle-diag", version, about, long_about = None)]
+#[command(name = "angle-diag", version, about, long_about = None, after_help = TOP_HELP)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print errors only: no progress bars, warnings or summary lines.
+    #[arg(long, short, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Also print the settings used and timings, on standard error.
+    #[arg(long, short, global = true)]
+    verbose: bool,
 }
 
 #[derive(Subcommand)]
@@ -64,13 +108,18 @@ enum Command {
     /// Print characteristic orders, frequencies and angles of a bearing.
     #[command(after_help = ANGLES_EXAMPLES)]
     Angles(AnglesArgs),
+    /// Diagnose many recordings in parallel: one JSON line and one summary row each.
+    #[command(after_help = batch::EXAMPLES)]
+    Batch(batch::BatchArgs),
     /// List the bearing catalogue with the source of every entry.
+    #[command(after_help = BEARINGS_EXAMPLES)]
     Bearings,
     /// Write a synthetic recording with known faults (and its ground truth) as CSV.
     #[command(after_help = synth_cmd::EXAMPLES)]
     Synth(synth_cmd::SynthArgs),
     /// Run the paper's multi-body dynamic bearing model and write a recording that
     /// `diagnose` reads, with the ground-truth impacts beside it.
+    #[command(after_help = simulate::EXAMPLES)]
     Simulate(simulate::SimulateArgs),
 }
 
@@ -130,6 +179,16 @@ enum UnitArg {
     Volt,
 }
 
+impl UnitArg {
+    fn unit(self) -> AngleUnit {
+        match self {
+            UnitArg::Deg => AngleUnit::Degrees,
+            UnitArg::Rad => AngleUnit::Radians,
+            UnitArg::Volt => AngleUnit::Volts,
+        }
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum, Debug)]
 enum StatisticArg {
     PassPeak,
@@ -137,10 +196,29 @@ enum StatisticArg {
     Rms,
 }
 
+impl StatisticArg {
+    fn statistic(self) -> BandStatistic {
+        match self {
+            StatisticArg::PassPeak => BandStatistic::PassPeak,
+            StatisticArg::Mean => BandStatistic::Mean,
+            StatisticArg::Rms => BandStatistic::Rms,
+        }
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum, Debug)]
 enum AmplitudeArg {
     Abs,
     Envelope,
+}
+
+impl AmplitudeArg {
+    fn kind(self) -> AmplitudeKind {
+        match self {
+            AmplitudeArg::Abs => AmplitudeKind::Abs,
+            AmplitudeArg::Envelope => AmplitudeKind::Envelope,
+        }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -234,18 +312,7 @@ fn parse_band(s: &str) -> Result<BandChoice> {
     })
 }
 
-fn open_input(path: &Path) -> Result<Box<dyn Read>> {
-    if path.as_os_str() == "-" {
-        return Ok(Box::new(io::stdin().lock()));
-    }
-    let f = File::open(path).map_err(|e| angle_diag::IngestError::Io {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
-    Ok(Box::new(BufReader::with_capacity(1 << 20, f)))
-}
-
-fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
+fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
     let geometry = a.geometry.geometry()?;
     let time = match (&a.time_col, a.sample_rate) {
         (Some(c), _) => TimeBase::Column(c.parse::<ColumnSpec>().expect("infallible")),
@@ -259,11 +326,7 @@ fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
         ..IngestConfig::default()
     };
     let calibration = AngleCalibration {
-        unit: match a.angle_unit {
-            UnitArg::Deg => AngleUnit::Degrees,
-            UnitArg::Rad => AngleUnit::Radians,
-            UnitArg::Volt => AngleUnit::Volts,
-        },
+        unit: a.angle_unit.unit(),
         deg_per_volt: a.deg_per_volt,
         offset_deg: a.angle_offset,
     };
@@ -275,15 +338,8 @@ fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
     cfg.filter_order = a.filter_order;
     cfg.histogram.bin_width_deg = a.bin_width;
     cfg.histogram.validate()?;
-    cfg.histogram.statistic = match a.statistic {
-        StatisticArg::PassPeak => BandStatistic::PassPeak,
-        StatisticArg::Mean => BandStatistic::Mean,
-        StatisticArg::Rms => BandStatistic::Rms,
-    };
-    cfg.amplitude = match a.amplitude {
-        AmplitudeArg::Abs => AmplitudeKind::Abs,
-        AmplitudeArg::Envelope => AmplitudeKind::Envelope,
-    };
+    cfg.histogram.statistic = a.statistic.statistic();
+    cfg.amplitude = a.amplitude.kind();
     // Check the output paths before the work, so a typo does not cost a long run.
     for p in [&a.json, &a.png, &a.band_png].into_iter().flatten() {
         if p.as_os_str() != "-" {
@@ -291,16 +347,26 @@ fn run_diagnose(a: &DiagnoseArgs) -> Result<ExitCode> {
         }
     }
 
-    let raw = read_csv(open_input(&a.file)?, &a.file, &ingest)?;
-    let shaft_angle_deg = calibration.apply(&raw.angle_raw)?;
-    let rec = Recording {
-        sample_rate_hz: raw.sample_rate_hz,
-        time_s: raw.time_s,
-        accel: raw.accel,
-        shaft_angle_deg,
+    let settings = run::RunSettings {
+        ingest,
+        calibration,
+        config: cfg,
     };
-    let d = diagnose(&rec, &cfg).with_context(|| format!("{}", a.file.display()))?;
+    let (d, t) = run::diagnose_file(&a.file, &settings, Progress::on_terminal(verbosity))?;
     let name = a.file.display().to_string();
+    if verbosity == Verbosity::Verbose {
+        eprintln!(
+            "angle-diag: {name}: read {} samples in {:.2} s{}, diagnosed in {:.2} s",
+            d.samples,
+            t.read_s,
+            if t.bytes > 0 {
+                format!(" ({:.0} MB/s)", t.bytes as f64 / 1e6 / t.read_s.max(1e-9))
+            } else {
+                String::new()
+            },
+            t.diagnose_s
+        );
+    }
 
     if let Some(p) = &a.png {
         let fig = HistogramFigure {
@@ -445,12 +511,18 @@ fn run_bearings() -> Result<ExitCode> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let verbosity = match (cli.quiet, cli.verbose) {
+        (true, _) => Verbosity::Quiet,
+        (false, true) => Verbosity::Verbose,
+        (false, false) => Verbosity::Normal,
+    };
     let result = match &cli.command {
-        Command::Diagnose(a) => run_diagnose(a),
+        Command::Diagnose(a) => run_diagnose(a, verbosity),
+        Command::Batch(a) => batch::run(a, verbosity).map(ExitCode::from),
         Command::Angles(a) => run_angles(a),
         Command::Bearings => run_bearings(),
         Command::Synth(a) => synth_cmd::run(a).map(|()| ExitCode::SUCCESS),
-        Command::Simulate(a) => simulate::run(a).map(|()| ExitCode::SUCCESS),
+        Command::Simulate(a) => simulate::run(a, verbosity).map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,

@@ -56,3 +56,54 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     }
     Ok(())
 }
+
+/// A file written through a temporary beside it and renamed into place by
+/// [`AtomicFile::commit`]; dropped without a commit, it removes the temporary, so an
+/// interrupted or failed run leaves nothing behind. For outputs written piece by piece.
+pub struct AtomicFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    file: Option<std::io::BufWriter<fs::File>>,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file for `path`.
+    pub fn create(path: &Path) -> Result<AtomicFile> {
+        let tmp = temp_path(path);
+        let f =
+            fs::File::create(&tmp).with_context(|| format!("{}: cannot write", path.display()))?;
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            tmp,
+            file: Some(std::io::BufWriter::with_capacity(1 << 16, f)),
+        })
+    }
+
+    /// Flushes, syncs and renames the temporary into place.
+    pub fn commit(mut self) -> Result<()> {
+        let f = self.file.take().expect("committed once");
+        let result = (|| -> std::io::Result<()> {
+            let f = f.into_inner().map_err(|e| e.into_error())?;
+            f.sync_all()?;
+            fs::rename(&self.tmp, &self.path)
+        })();
+        result.with_context(|| format!("{}: cannot write", self.path.display()))
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.as_mut().expect("not committed").write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.as_mut().expect("not committed").flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        // After a successful commit the temporary has been renamed and this does nothing.
+        self.file.take();
+        let _ = fs::remove_file(&self.tmp);
+    }
+}

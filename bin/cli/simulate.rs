@@ -14,7 +14,7 @@
 //!   `time_s,shaft_angle_deg,ball,race,site,fault,edge,load_n`.
 
 use std::fs::File;
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -23,6 +23,18 @@ use anyhow::{bail, Context, Result};
 use angle_diag::sim::params::{Drive, Fault, FaultSite, SimParams};
 use angle_diag::sim::profile::{SpeedProfile, RPM};
 use angle_diag::sim::{simulate, SimOutput};
+
+use crate::progress::{self, Progress, Unit, Verbosity};
+
+pub const EXAMPLES: &str = "\
+Examples:
+  # The paper's 116 s scenario at 50 kHz, an outer-race spall (a few minutes):
+  angle-diag simulate --fault outer_race --out sim.csv
+  # Two seconds at a constant 6 RPM with an inner-race spall and noise:
+  angle-diag simulate --fault inner_race --profile constant:6 --duration 2 \\
+      --noise-rms 0.5 --out inner.csv
+  angle-diag diagnose sim.csv --bearing paper --time-col time_s --accel-col accel_y_m_s2 \\
+      --angle-col shaft_angle_deg";
 
 /// Flags of `angle-diag simulate`.
 #[derive(clap::Args, Debug, Clone)]
@@ -53,7 +65,8 @@ pub struct SimulateArgs {
     /// Seed of the noise generator. Default 1.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Parameter file (TOML) overriding any model parameter; see `SimParams`.
+    /// Parameter file (TOML) overriding any model parameter; see `SimParams` (`-` reads
+    /// standard input).
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Also write the x acceleration, forces, shaft speed and cage angle.
@@ -198,8 +211,7 @@ fn read_profile_file(path: &Path) -> Result<(SpeedProfile, f64)> {
 fn build(args: &SimulateArgs) -> Result<(SimParams, SpeedProfile, f64)> {
     let mut p = match &args.params {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("{}: cannot read the parameter file", path.display()))?;
+            let text = crate::run::read_text(path, "parameter file")?;
             toml::from_str::<SimParams>(&text)
                 .with_context(|| format!("{}: invalid parameter file", path.display()))?
         }
@@ -250,24 +262,20 @@ fn build(args: &SimulateArgs) -> Result<(SimParams, SpeedProfile, f64)> {
 }
 
 /// Runs `angle-diag simulate`.
-pub fn run(args: &SimulateArgs) -> Result<()> {
+pub fn run(args: &SimulateArgs, verbosity: Verbosity) -> Result<()> {
     let (params, profile, duration) = build(args)?;
-    let terminal = std::io::stderr().is_terminal();
     let started = Instant::now();
-    let mut last_shown = -1i64;
+    let bar = progress::bar(
+        Progress::on_terminal(verbosity),
+        1000,
+        Unit::PerMille,
+        format!("simulating {duration} s"),
+    );
     let out = simulate(&params, &profile, duration, |fraction| {
-        if terminal {
-            let pct = (fraction * 100.0).floor() as i64;
-            if pct != last_shown {
-                last_shown = pct;
-                eprint!("\rsimulating {duration} s: {pct:3}%");
-            }
-        }
-    })
-    .context("simulation failed")?;
-    if terminal {
-        eprintln!();
-    }
+        bar.set_position((fraction.clamp(0.0, 1.0) * 1000.0) as u64);
+    });
+    bar.finish_and_clear();
+    let out = out.context("simulation failed")?;
     let wall = started.elapsed().as_secs_f64();
     write_atomically(&args.out, |w| write_recording(w, &out, args.all_channels))?;
     let impacts_path = impacts_path(&args.out);

@@ -1,0 +1,377 @@
+//! `angle-diag batch` and the usability flags, through the real executable.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_angle-diag"))
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("testdata")
+        .join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh folder holding copies of the named testdata recordings.
+fn folder_with(files: &[&str]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for f in files {
+        std::fs::copy(data(f), dir.path().join(f)).unwrap();
+    }
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+const COLUMNS: [&str; 6] = [
+    "--time-col",
+    "time_s",
+    "--accel-col",
+    "accel_y_m_s2",
+    "--angle-col",
+    "shaft_angle_deg",
+];
+
+/// A fixed band keeps the tests fast (no band search); the band suits every bundled file.
+const BAND: [&str; 2] = ["--band", "1000:2000"];
+
+fn lines(p: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(p)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each line is JSON"))
+        .collect()
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn batch_writes_the_diagnose_json_per_file_and_a_summary_and_skips_a_bad_file() {
+    let dir = folder_with(&["healthy_oscillating.csv", "outer_race_short_stroke.csv"]);
+    std::fs::write(
+        dir.path().join("broken.csv"),
+        "time_s,accel_y_m_s2,shaft_angle_deg\n0,1,2\n0.001,oops,2\n",
+    )
+    .unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let (jsonl, summary) = (out.path().join("r.jsonl"), out.path().join("s.csv"));
+    let mut args = vec!["batch", s(dir.path()), "--bearing", "paper", "--jobs", "2"];
+    args.extend(COLUMNS);
+    args.extend(BAND);
+    args.extend(["--jsonl", s(&jsonl), "--summary", s(&summary)]);
+    let o = run(&args);
+    // One file failed: exit 3, one stderr line naming it; the others were diagnosed.
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let err = stderr(&o);
+    let skipped: Vec<&str> = err.lines().filter(|l| l.contains("skipped")).collect();
+    assert_eq!(skipped.len(), 1, "{err}");
+    assert!(
+        skipped[0].contains("broken.csv")
+            && skipped[0].contains("line 3")
+            && skipped[0].contains("oops"),
+        "{err}"
+    );
+    assert!(o.stdout.is_empty(), "JSON lines went to --jsonl");
+
+    // Input order (sorted folder listing), whatever the jobs.
+    let v = lines(&jsonl);
+    let names: Vec<&str> = v.iter().map(|x| x["file"].as_str().unwrap()).collect();
+    assert_eq!(names.len(), 3);
+    assert!(
+        names[0].ends_with("broken.csv")
+            && names[1].ends_with("healthy_oscillating.csv")
+            && names[2].ends_with("outer_race_short_stroke.csv"),
+        "{names:?}"
+    );
+    assert!(v[0]["error"].as_str().unwrap().contains("oops"));
+    assert_eq!(v[1]["fault"], "none");
+    assert_eq!(v[2]["fault"], "unidentified");
+
+    // Each line is exactly the object `diagnose --json` writes for that file.
+    let file = dir.path().join("outer_race_short_stroke.csv");
+    let mut args = vec!["diagnose", s(&file), "--bearing", "paper", "--json", "-"];
+    args.extend(COLUMNS);
+    args.extend(BAND);
+    let d = run(&args);
+    assert!(d.status.success(), "{}", stderr(&d));
+    let single: serde_json::Value = serde_json::from_slice(&d.stdout).unwrap();
+    assert_eq!(v[2], single);
+
+    // The summary: a header and one row per file, the bad one marked.
+    let text = std::fs::read_to_string(&summary).unwrap();
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = rdr.headers().unwrap().iter().map(str::to_string).collect();
+    for col in [
+        "file",
+        "verdict",
+        "confidence",
+        "band_lo_hz",
+        "band_hi_hz",
+        "groups",
+        "error",
+    ] {
+        assert!(header.iter().any(|h| h == col), "{col} in {header:?}");
+    }
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = rdr.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 3);
+    assert_eq!(&rows[0][col("verdict")], "error");
+    assert!(rows[0][col("error")].contains("oops"));
+    assert_eq!(&rows[1][col("verdict")], "none");
+    assert_eq!(&rows[2][col("verdict")], "unidentified");
+    assert_eq!(&rows[2][col("band_lo_hz")], "1000.0");
+    assert_eq!(&rows[2][col("band_hi_hz")], "2000.0");
+    assert_eq!(
+        rows[2][col("groups")].parse::<usize>().unwrap(),
+        v[2]["peak_groups"].as_array().unwrap().len()
+    );
+    let best = v[2]["scores"][0]["score"].as_f64().unwrap();
+    assert!((rows[2][col("confidence")].parse::<f64>().unwrap() - best).abs() < 1e-3);
+    // Written atomically: no temporary files left beside the outputs.
+    assert_eq!(files_in(out.path()), ["r.jsonl", "s.csv"]);
+}
+
+#[test]
+fn batch_output_does_not_depend_on_the_number_of_jobs() {
+    let dir = folder_with(&[
+        "healthy_oscillating.csv",
+        "outer_race_short_stroke.csv",
+        "ball_oscillating.csv",
+    ]);
+    let pattern = format!("{}/*.csv", s(dir.path()));
+    let go = |jobs: &str| {
+        let mut args = vec![
+            "batch",
+            &pattern,
+            "--bearing",
+            "paper",
+            "--jobs",
+            jobs,
+            "--quiet",
+        ];
+        args.extend(COLUMNS);
+        args.extend(BAND);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        // --quiet: nothing on stderr when all went well.
+        assert!(o.stderr.is_empty(), "{}", stderr(&o));
+        o.stdout
+    };
+    let one = go("1");
+    assert_eq!(String::from_utf8_lossy(&one).lines().count(), 3);
+    assert_eq!(one, go("3"));
+}
+
+#[test]
+fn sidecar_and_mapping_file_give_each_recording_its_settings() {
+    // The potentiometer file (volts, no time column) is set up by its sidecar; the encoder
+    // file by a mapping entry; the flags give the bearing only.
+    let dir = folder_with(&["inner_race_pot_volts.csv", "outer_race_oneway_encoder.csv"]);
+    std::fs::write(
+        dir.path().join("inner_race_pot_volts.toml"),
+        "# written by the logger\nsample_rate_hz = 5000\naccel_col = \"accel_y_m_s2\"\n\
+         angle_col = \"pot_v\"\nangle_unit = \"volt\"\ndeg_per_volt = 36\nangle_offset_deg = -170\n",
+    )
+    .unwrap();
+    let map = dir.path().join("loggers.toml");
+    std::fs::write(
+        &map,
+        "[[recording]]\nglob = \"*.csv\"\ntime_col = \"time_s\"\naccel_col = \"accel_y_m_s2\"\n\
+         angle_col = \"wrong\"\n\n[[recording]]\nglob = \"*encoder*.csv\"\nangle_col = \"encoder_deg\"\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "batch",
+        s(dir.path()),
+        "--bearing",
+        "paper",
+        "--config",
+        s(&map),
+        "--band",
+        "1000:2000",
+        "--verbose",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(v[0]["fault"], "inner_race", "{}", v[0]["explanation"]);
+    // The sidecar's calibration was applied: the sine stroke spans ±150° around 0.
+    let r = v[0]["angle_range_deg"].as_array().unwrap();
+    assert!((r[0].as_f64().unwrap() + 150.0).abs() < 2.0, "{r:?}");
+    assert_eq!(v[0]["sample_rate_hz"], 5000.0);
+    assert_eq!(v[1]["fault"], "outer_race", "{}", v[1]["explanation"]);
+    // --verbose says where each file's settings came from.
+    let e = stderr(&o);
+    assert!(
+        e.contains("sidecar") && e.contains("inner_race_pot_volts.toml"),
+        "{e}"
+    );
+    assert!(e.contains("--config '*encoder*.csv'"), "{e}");
+    assert!(e.contains("2 recordings") && e.contains("0 failed"), "{e}");
+}
+
+#[test]
+fn bad_settings_are_reported_with_file_and_key() {
+    let dir = folder_with(&["outer_race_short_stroke.csv", "healthy_oscillating.csv"]);
+    // A bad sidecar fails its own recording only.
+    std::fs::write(
+        dir.path().join("healthy_oscillating.csv.toml"),
+        "angle_unit = \"degrees\"\n",
+    )
+    .unwrap();
+    let mut args = vec!["batch", s(dir.path()), "--bearing", "paper"];
+    args.extend(COLUMNS);
+    args.extend(BAND);
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("healthy_oscillating.csv.toml")
+            && e.contains("key `angle_unit`")
+            && e.contains("`deg`"),
+        "{e}"
+    );
+    assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 2);
+
+    // A bad mapping file stops the run before any work, with exit code 2.
+    let map = dir.path().join("m.toml");
+    std::fs::write(
+        &map,
+        "[[recording]]\nglob = \"*.csv\"\nband_hz = [5000, 800]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("never.jsonl");
+    let o = run(&[
+        "batch",
+        s(dir.path()),
+        "--config",
+        s(&map),
+        "--jsonl",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("m.toml") && e.contains("key `band_hz`") && e.contains("LO < HI"),
+        "{e}"
+    );
+    assert!(!out.exists());
+
+    // No bearing anywhere: each file says what to give.
+    let o = run(&[
+        "batch",
+        s(&dir.path().join("outer_race_short_stroke.csv")),
+        "--accel-col",
+        "1",
+        "--angle-col",
+        "2",
+        "--sample-rate",
+        "5000",
+    ]);
+    assert_eq!(o.status.code(), Some(3));
+    assert!(
+        stderr(&o).contains("no bearing: give --bearing"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn batch_exit_codes() {
+    let dir = folder_with(&["healthy_oscillating.csv", "outer_race_short_stroke.csv"]);
+    let healthy = dir.path().join("healthy_oscillating.csv");
+    let base = |extra: &[&str]| {
+        let mut args = vec!["batch", "--bearing", "paper", "--quiet"];
+        args.extend(COLUMNS);
+        args.extend(BAND);
+        args.extend(extra);
+        run(&args).status.code()
+    };
+    // All diagnosed: 0 whatever the verdicts; 1 with --fail-on-fault when a fault is found.
+    assert_eq!(base(&[s(dir.path())]), Some(0));
+    assert_eq!(base(&[s(dir.path()), "--fail-on-fault"]), Some(1));
+    assert_eq!(base(&[s(&healthy), "--fail-on-fault"]), Some(0));
+    // A missing file is a failed recording (3), and wins over a fault.
+    assert_eq!(
+        base(&[s(dir.path()), "/no/such.csv", "--fail-on-fault"]),
+        Some(3)
+    );
+    // Nothing to do, or an output that cannot be written: 2, before any work.
+    let empty = tempfile::tempdir().unwrap();
+    assert_eq!(base(&[s(empty.path())]), Some(2));
+    assert_eq!(
+        base(&[s(dir.path()), "--summary", "/no/such/dir/s.csv"]),
+        Some(2)
+    );
+    assert_eq!(
+        files_in(dir.path()),
+        ["healthy_oscillating.csv", "outer_race_short_stroke.csv"]
+    );
+}
+
+#[test]
+fn every_command_has_examples_and_the_exit_codes_are_in_the_help() {
+    let top = run(&["--help"]);
+    let t = String::from_utf8_lossy(&top.stdout);
+    assert!(
+        t.contains("Exit codes") && t.contains("--fail-on-fault") && t.contains("3  batch"),
+        "{t}"
+    );
+    assert!(t.contains("--quiet") && t.contains("--verbose"), "{t}");
+    for cmd in [
+        "diagnose", "batch", "angles", "bearings", "synth", "simulate",
+    ] {
+        let o = run(&[cmd, "--help"]);
+        assert!(o.status.success(), "{cmd}");
+        let h = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            h.contains("Examples:") && h.contains(&format!("angle-diag {cmd}")),
+            "{cmd}: {h}"
+        );
+    }
+    let h = String::from_utf8_lossy(&run(&["batch", "--help"]).stdout).into_owned();
+    assert!(h.contains("Exit codes") && h.contains("sidecar"), "{h}");
+}
+
+#[test]
+fn piped_stderr_gets_no_progress_bar_and_verbose_adds_timings() {
+    let file = data("outer_race_short_stroke.csv");
+    let mut args = vec!["diagnose", s(&file), "--bearing", "paper", "--json", "-"];
+    args.extend(COLUMNS);
+    args.extend(BAND);
+    let o = run(&args);
+    assert!(o.status.success());
+    // Piped: no bar, no carriage returns or escape codes, nothing at all on stderr.
+    assert!(o.stderr.is_empty(), "{}", stderr(&o));
+    args.push("--verbose");
+    let o = run(&args);
+    let e = stderr(&o);
+    assert!(
+        e.contains("read 50000 samples") && e.contains("diagnosed in"),
+        "{e}"
+    );
+    assert!(!e.contains('\r') && !e.contains('\u{1b}'), "{e:?}");
+    // --quiet and --verbose together make no sense.
+    args.push("--quiet");
+    assert_eq!(run(&args).status.code(), Some(2));
+}
