@@ -375,3 +375,34 @@ fn piped_stderr_gets_no_progress_bar_and_verbose_adds_timings() {
     args.push("--quiet");
     assert_eq!(run(&args).status.code(), Some(2));
 }
+
+#[test]
+fn mapping_file_can_come_from_standard_input() {
+    use std::io::Write;
+    let dir = folder_with(&["outer_race_short_stroke.csv"]);
+    let mut child = bin()
+        .args([
+            "batch",
+            s(dir.path()),
+            "--bearing",
+            "paper",
+            "--config",
+            "-",
+        ])
+        .args(BAND)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(b"[[recording]]\nglob = \"*\"\ntime_col = 0\naccel_col = 1\nangle_col = 2\n")
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["fault"], "unidentified");
+}

@@ -384,7 +384,14 @@ pub fn run(a: &BatchArgs, verbosity: Verbosity) -> Result<u8> {
     }
     let cli = cli_layer(a)?;
     let mapping = match &a.config {
-        Some(p) => Some(Mapping::parse(p, &read_text(p, "mapping file")?)?),
+        Some(p) => {
+            let shown = if p.as_os_str() == "-" {
+                Path::new("standard input")
+            } else {
+                p
+            };
+            Some(Mapping::parse(shown, &read_text(p, "mapping file")?)?)
+        }
         None => None,
     };
     for p in [&a.jsonl, &a.summary].into_iter().flatten() {
