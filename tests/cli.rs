@@ -539,3 +539,31 @@ fn contact_angle_uncertainty_widens_the_windows_and_is_checked() {
     ]);
     assert!(e.contains("--contact-angle-uncertainty"), "{e}");
 }
+
+/// A named pipe (like a device such as `/dev/null`) is written directly: renaming a temporary
+/// over it would replace it with a regular file.
+#[cfg(unix)]
+#[test]
+fn a_pipe_output_stays_a_pipe() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("report.json");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("mkfifo is not available; skipped");
+        return;
+    }
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let o = diagnose(
+        "outer_race_paper.csv",
+        &["--json", fifo.to_str().unwrap(), "--band", "1000:1400"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let kind = std::fs::metadata(&fifo).unwrap().file_type();
+    assert!(kind.is_fifo(), "the pipe was replaced by a regular file");
+    let text = reader.join().unwrap();
+    assert!(text.contains("\"schema_version\""), "{text}");
+}

@@ -358,7 +358,16 @@ fn cli_simulate_writes_recording_and_impacts() {
     let impacts = std::fs::read_to_string(dir.path().join("rec.impacts.csv")).unwrap();
     assert!(impacts.starts_with("time_s,shaft_angle_deg,ball,race,site,fault,edge,load_n\n"));
     assert!(impacts.contains(",outer,outer_race,0,entry,"), "{impacts}");
-    assert!(!dir.path().join("rec.csv.tmp").exists());
+    let mut left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(
+        left,
+        ["rec.csv", "rec.impacts.csv"],
+        "temporaries left behind"
+    );
 
     let profile = dir.path().join("profile.csv");
     std::fs::write(&profile, "time_s,speed_rpm\n0,1\n1,oops\n").unwrap();
@@ -425,13 +434,9 @@ fn cli_simulate_writes_recording_and_impacts() {
         err.contains("noise_rms_m_s2") && err.contains("-1"),
         "{err}"
     );
-    for f in [
-        "low.csv",
-        "low.csv.tmp",
-        "low.impacts.csv",
-        "low.impacts.csv.tmp",
-    ] {
-        assert!(!dir.path().join(f).exists(), "{f} left behind");
+    for e in std::fs::read_dir(dir.path()).unwrap() {
+        let f = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!f.contains("low."), "{f} left behind");
     }
 }
 

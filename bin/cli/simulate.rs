@@ -5,16 +5,15 @@
 //! [`SimParams`] and [`SpeedProfile`], and only this module touches files, the terminal and
 //! the clock. Precedence: defaults, then the `--params` TOML file, then the flags.
 //!
-//! Output files (both written to `<name>.tmp` first and renamed, so a reader never sees a
-//! half-written file):
+//! Output files (both written to a temporary beside them first and renamed, so a reader never
+//! sees a half-written file, and a failed run leaves nothing behind):
 //! - `--out rec.csv`: `time_s,accel_y_m_s2,shaft_angle_deg,pot_v` (with `--all-channels` also
 //!   `accel_x_m_s2,bearing_force_x_n,bearing_force_y_n,ground_force_x_n,ground_force_y_n,
 //!   shaft_speed_rad_s,cage_angle_deg`);
 //! - `rec.impacts.csv` beside it: the ground-truth spall crossings,
 //!   `time_s,shaft_angle_deg,ball,race,site,fault,edge,load_n`.
 
-use std::fs::File;
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -24,6 +23,19 @@ use anyhow::{bail, Context, Result};
 use angle_diag::sim::params::{Drive, Fault, FaultSite, SimParams};
 use angle_diag::sim::profile::{SpeedProfile, RPM};
 use angle_diag::sim::{simulate_into, Impact, Sample, SimSink};
+
+use crate::cliio::AtomicFile;
+use crate::progress::{self, Progress, Unit, Verbosity};
+
+pub const EXAMPLES: &str = "\
+Examples:
+  # The paper's 116 s scenario at 50 kHz, an outer-race spall (a few minutes):
+  angle-diag simulate --fault outer_race --out sim.csv
+  # Two seconds at a constant 6 RPM with an inner-race spall and noise:
+  angle-diag simulate --fault inner_race --profile constant:6 --duration 2 \\
+      --noise-rms 0.5 --out inner.csv
+  angle-diag diagnose sim.csv --bearing paper --time-col time_s --accel-col accel_y_m_s2 \\
+      --angle-col shaft_angle_deg";
 
 /// Flags of `angle-diag simulate`.
 #[derive(clap::Args, Debug, Clone)]
@@ -54,7 +66,8 @@ pub struct SimulateArgs {
     /// Seed of the noise generator. Default 1.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Parameter file (TOML) overriding any model parameter; see `SimParams`.
+    /// Parameter file (TOML) overriding any model parameter; see `SimParams` (`-` reads
+    /// standard input).
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Also write the x acceleration, forces, shaft speed and cage angle.
@@ -199,8 +212,7 @@ fn read_profile_file(path: &Path) -> Result<(SpeedProfile, f64)> {
 fn build(args: &SimulateArgs) -> Result<(SimParams, SpeedProfile, f64)> {
     let mut p = match &args.params {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("{}: cannot read the parameter file", path.display()))?;
+            let text = crate::run::read_text(path, "parameter file")?;
             toml::from_str::<SimParams>(&text)
                 .with_context(|| format!("{}: invalid parameter file", path.display()))?
         }
@@ -251,31 +263,29 @@ fn build(args: &SimulateArgs) -> Result<(SimParams, SpeedProfile, f64)> {
 }
 
 /// Runs `angle-diag simulate`.
-pub fn run(args: &SimulateArgs) -> Result<()> {
+pub fn run(args: &SimulateArgs, verbosity: Verbosity) -> Result<()> {
     let (params, profile, duration) = build(args)?;
-    let terminal = std::io::stderr().is_terminal();
     let started = Instant::now();
-    let mut last_shown = -1i64;
+    let bar = progress::bar(
+        Progress::on_terminal(verbosity),
+        1000,
+        Unit::PerMille,
+        format!("simulating {duration} s"),
+    );
     let impacts_path = impacts_path(&args.out);
     // Both files stream into temporary files beside their targets; the guards delete them
     // unless the run finishes and they are renamed into place.
-    let mut recording = TempOutput::create(&args.out)?;
-    let mut impacts = TempOutput::create(&impacts_path)?;
+    let mut recording = AtomicFile::create(&args.out)?;
+    let mut impacts = AtomicFile::create(&impacts_path)?;
     let mut sink = CsvSink {
-        recording: &mut recording.writer,
-        impacts: &mut impacts.writer,
+        recording: &mut recording,
+        impacts: &mut impacts,
         all_channels: args.all_channels,
         failure: None,
     };
     let outcome = match sink.headers() {
         Ok(()) => simulate_into(&params, &profile, duration, &mut sink, |fraction| {
-            if terminal {
-                let pct = (fraction * 100.0).floor() as i64;
-                if pct != last_shown {
-                    last_shown = pct;
-                    eprint!("\rsimulating {duration} s: {pct:3}%");
-                }
-            }
+            bar.set_position((fraction.clamp(0.0, 1.0) * 1000.0) as u64);
         })
         .map_err(Some),
         Err(e) => {
@@ -283,17 +293,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             Err(None)
         }
     };
-    if terminal {
-        eprintln!();
-    }
+    bar.finish_and_clear();
     let summary = match (outcome, sink.failure.take()) {
         (Ok(s), _) => s,
         // The sink stopped the run because a write failed: report the write error.
         (Err(_), Some((on_recording, e))) => {
             let tmp = if on_recording {
-                &recording.tmp
+                recording.tmp()
             } else {
-                &impacts.tmp
+                impacts.tmp()
             };
             return Err(e).with_context(|| format!("{}: write failed", tmp.display()));
         }
@@ -332,59 +340,11 @@ fn impacts_path(out: &Path) -> PathBuf {
     out.with_file_name(format!("{stem}.impacts.csv"))
 }
 
-/// An output file written to `<path>.tmp` and renamed to `path` by [`TempOutput::commit`];
-/// dropped without a commit, it removes the temporary file, so an error leaves nothing behind.
-struct TempOutput {
-    path: PathBuf,
-    tmp: PathBuf,
-    writer: BufWriter<File>,
-    committed: bool,
-}
-
-impl TempOutput {
-    fn create(path: &Path) -> Result<Self> {
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        let tmp = PathBuf::from(tmp);
-        let file =
-            File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
-        Ok(Self {
-            path: path.to_path_buf(),
-            tmp,
-            writer: BufWriter::with_capacity(1 << 20, file),
-            committed: false,
-        })
-    }
-
-    fn commit(&mut self) -> Result<()> {
-        self.writer
-            .flush()
-            .with_context(|| format!("{}: write failed", self.tmp.display()))?;
-        std::fs::rename(&self.tmp, &self.path).with_context(|| {
-            format!(
-                "cannot rename {} to {}",
-                self.tmp.display(),
-                self.path.display()
-            )
-        })?;
-        self.committed = true;
-        Ok(())
-    }
-}
-
-impl Drop for TempOutput {
-    fn drop(&mut self) {
-        if !self.committed {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
-}
-
 /// Writes the samples and crossings as CSV rows while the simulator produces them. A failed
 /// write is kept in `failure` (true: the recording, false: the impact list) and stops the run.
 struct CsvSink<'a> {
-    recording: &'a mut BufWriter<File>,
-    impacts: &'a mut BufWriter<File>,
+    recording: &'a mut AtomicFile,
+    impacts: &'a mut AtomicFile,
     all_channels: bool,
     failure: Option<(bool, std::io::Error)>,
 }

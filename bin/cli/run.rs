@@ -1,0 +1,161 @@
+//! One recording, from file to [`Diagnosis`]: the step `diagnose` and `batch` share. It
+//! streams, so memory does not grow with the file.
+
+use std::fs::File;
+use std::io::{self, BufReader, Read};
+use std::path::Path;
+use std::sync::mpsc;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+
+use angle_diag::angle::AngleCalibration;
+use angle_diag::diagnose::{DiagnoseConfig, Diagnosis};
+use angle_diag::ingest::{CsvReader, IngestConfig, RawChunk};
+use angle_diag::stream::{StreamConfig, StreamDiagnoser};
+use angle_diag::IngestError;
+
+use crate::progress::{self, Progress, Unit};
+
+/// Everything needed to diagnose one file.
+#[derive(Debug, Clone)]
+pub struct RunSettings {
+    /// Columns and time base.
+    pub ingest: IngestConfig,
+    /// Angle calibration (validated).
+    pub calibration: AngleCalibration,
+    /// The pipeline's settings.
+    pub config: DiagnoseConfig,
+}
+
+/// What `--verbose` reports of a run.
+#[derive(Debug, Clone, Copy)]
+pub struct Timings {
+    /// Bytes read (0 for standard input, whose size is unknown before).
+    pub bytes: u64,
+    /// Reading, parsing and the pipeline, which overlap in the stream, seconds.
+    pub total_s: f64,
+}
+
+/// Opens a file for reading, or standard input for `-`.
+pub fn open_input(path: &Path) -> Result<Box<dyn Read + Send>> {
+    if path.as_os_str() == "-" {
+        return Ok(Box::new(BufReader::with_capacity(1 << 20, io::stdin())));
+    }
+    let f = File::open(path).map_err(|e| angle_diag::IngestError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    Ok(Box::new(BufReader::with_capacity(1 << 20, f)))
+}
+
+/// Rows the parser thread hands over at a time.
+const CHUNK_ROWS: usize = 1 << 16;
+
+/// Reads, calibrates and diagnoses one recording (`-` is standard input) in bounded memory:
+/// one thread parses chunks of rows, the caller's thread runs the stages
+/// ([`StreamDiagnoser`]), so parsing and filtering overlap on two cores.
+pub fn diagnose_file(
+    path: &Path,
+    s: &RunSettings,
+    progress: Progress,
+) -> Result<(Diagnosis, Timings)> {
+    let started = Instant::now();
+    let bytes = if path.as_os_str() == "-" {
+        0
+    } else {
+        std::fs::metadata(path).map(|m| m.len()).unwrap_or(0)
+    };
+    let name = path.display().to_string();
+    let bar = if bytes > 0 {
+        progress::bar(progress, bytes, Unit::Bytes, format!("diagnosing {name}"))
+    } else {
+        progress::spinner(progress, format!("diagnosing {name}"))
+    };
+    let input: Box<dyn Read + Send> = Box::new(bar.wrap_read(open_input(path)?));
+    let d = stream_file(path, input, s);
+    bar.finish_and_clear();
+    let timings = Timings {
+        bytes,
+        total_s: started.elapsed().as_secs_f64(),
+    };
+    Ok((d?, timings))
+}
+
+fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Result<Diagnosis> {
+    let mut reader = CsvReader::new(input, path, &s.ingest)?;
+    let stream = StreamConfig::default();
+    let (cfg, calibration) = (&s.config, &s.calibration);
+    // The parser runs at most a few chunks ahead, so memory stays bounded.
+    let (tx, rx) = mpsc::sync_channel::<Result<(RawChunk, f64), IngestError>>(4);
+    std::thread::scope(|scope| -> Result<Diagnosis> {
+        scope.spawn(move || loop {
+            let mut chunk = RawChunk::default();
+            match reader.read_chunk(CHUNK_ROWS, &mut chunk) {
+                Ok(0) => break,
+                Ok(_) => {
+                    if tx.send(Ok((chunk, reader.sample_rate_hz()))).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    break;
+                }
+            }
+        });
+        let mut diag: Option<StreamDiagnoser> = None;
+        let mut prefix = RawChunk::default();
+        let mut rate = f64::NAN;
+        let push = |d: &mut StreamDiagnoser, c: &RawChunk| -> Result<()> {
+            let angle = calibration.apply(&c.angle_raw)?;
+            d.push(&c.accel, &angle)
+                .with_context(|| path.display().to_string())
+        };
+        let new = |rate: f64| {
+            StreamDiagnoser::new(rate, cfg, &stream).with_context(|| path.display().to_string())
+        };
+        for msg in rx.iter() {
+            let (chunk, fs) = msg?;
+            rate = fs;
+            match diag.as_mut() {
+                Some(d) => push(d, &chunk)?,
+                None => {
+                    // The sample rate is estimated over the first rows (exact when the file
+                    // is shorter than the selection prefix).
+                    prefix.accel.extend_from_slice(&chunk.accel);
+                    prefix.angle_raw.extend_from_slice(&chunk.angle_raw);
+                    if prefix.len() >= stream.selection_samples {
+                        let mut d = new(rate)?;
+                        push(&mut d, &prefix)?;
+                        prefix = RawChunk::default();
+                        diag = Some(d);
+                    }
+                }
+            }
+        }
+        let d = match diag {
+            Some(d) => d,
+            None => {
+                let mut d = new(rate)?;
+                push(&mut d, &prefix)?;
+                d
+            }
+        };
+        d.finish().with_context(|| path.display().to_string())
+    })
+}
+
+/// Reads a whole text file (`what` names it in errors), or standard input for `-`.
+pub fn read_text(path: &Path, what: &str) -> Result<String> {
+    let mut text = String::new();
+    if path.as_os_str() == "-" {
+        io::stdin()
+            .read_to_string(&mut text)
+            .with_context(|| format!("standard input: cannot read the {what}"))?;
+    } else {
+        text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read the {what}", path.display()))?;
+    }
+    Ok(text)
+}
