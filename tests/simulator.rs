@@ -730,3 +730,70 @@ fn ramped_spall_edges_at_1_rpm_stay_cheap() {
         out.stats
     );
 }
+
+/// A solver that cannot go on (here: its work budget is spent) stops with a typed error that
+/// carries the time reached and a summary of the state, and writes nothing that is not finite;
+/// through the CLI it exits with code 2 and leaves no output behind.
+#[test]
+fn a_solver_that_cannot_go_on_reports_time_and_state() {
+    use angle_diag::sim::integrator::SolverError;
+    let p = SimParams {
+        max_solver_attempts: 40,
+        ..SimParams::default()
+    };
+    let mut samples = Vec::new();
+    struct Keep<'a>(&'a mut Vec<Sample>);
+    impl SimSink for Keep<'_> {
+        fn sample(&mut self, s: &Sample) -> std::ops::ControlFlow<()> {
+            self.0.push(*s);
+            std::ops::ControlFlow::Continue(())
+        }
+        fn impact(&mut self, _: &Impact) -> std::ops::ControlFlow<()> {
+            std::ops::ControlFlow::Continue(())
+        }
+    }
+    let e = simulate_into(
+        &p,
+        &SpeedProfile::Constant { speed_rpm: 600.0 },
+        0.5,
+        &mut Keep(&mut samples),
+        |_| {},
+    )
+    .unwrap_err();
+    match &e {
+        SimError::Solver {
+            source: SolverError::TooManySteps { time_s, attempts },
+            state,
+        } => {
+            assert_eq!(*attempts, 40);
+            assert!(*time_s > 0.0 && *time_s < 0.5, "{e}");
+            assert!(!state.is_empty(), "{e}");
+        }
+        other => panic!("expected the solver's budget error, got {other}"),
+    }
+    assert!(samples.iter().all(|s| s.accel_y_m_s2.is_finite()));
+
+    let dir = tempfile::tempdir().unwrap();
+    let params = dir.path().join("p.toml");
+    std::fs::write(&params, "max_solver_attempts = 40\n").unwrap();
+    let out = dir.path().join("r.csv");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_angle-diag"))
+        .args(["simulate", "--profile", "constant:600", "--duration", "0.5"])
+        .arg("--params")
+        .arg(&params)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        err.contains("step attempts at t =") && err.contains("state"),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left, ["p.toml"], "outputs left behind");
+}

@@ -522,13 +522,14 @@ impl Rodas4 {
                     step_s: h,
                 });
             }
-            attempts += 1;
-            if attempts > self.opts.max_attempts {
+            if attempts >= self.opts.max_attempts {
+                // The budget is spent: `attempts` were made, none more is.
                 return Err(SolverError::TooManySteps {
                     time_s: t,
                     attempts,
                 });
             }
+            attempts += 1;
             if need_jac {
                 problem.rhs(t, y, &mut self.f0);
                 stats.rhs_evals += 1;

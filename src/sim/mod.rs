@@ -393,6 +393,7 @@ pub fn simulate_into(
         initial_step_s: 1e-6,
         max_step_s: params.max_step_s,
         event_step_s: params.event_step_s,
+        max_attempts: params.max_solver_attempts,
         ..Rodas4Options::default()
     };
     let mut solver = Rodas4::new(opts, 2 * nq).map_err(|source| SimError::Solver {

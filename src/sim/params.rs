@@ -317,6 +317,10 @@ pub struct SimParams {
     /// Largest solver step, s. Default 1e-2 (at 1 RPM a quiet stretch needs no smaller step;
     /// 1e-3 gives the same pedestal acceleration to 4e-6 relative rms with 4× the steps).
     pub max_step_s: f64,
+    /// Work budget: the solver gives up after this many step attempts, with a typed error that
+    /// carries the time reached and a summary of the state. Default 50 000 000 (far beyond the
+    /// paper's scenario, about 33 000).
+    pub max_solver_attempts: u64,
 }
 
 impl Default for SimParams {
@@ -365,6 +369,7 @@ impl Default for SimParams {
             atol_spin_rad_s: 1e-5,
             event_step_s: 1e-8,
             max_step_s: 1e-2,
+            max_solver_attempts: 50_000_000,
         }
     }
 }
@@ -479,6 +484,13 @@ impl SimParams {
             if !(v.is_finite() && v > 0.0) {
                 return Err(SimError::NotPositive { name, value: v });
             }
+        }
+        if self.max_solver_attempts == 0 {
+            return Err(SimError::Setting {
+                name: "max_solver_attempts",
+                value: "0".into(),
+                expected: "at least 1",
+            });
         }
         if self.rtol >= 0.1 {
             return Err(SimError::Setting {
