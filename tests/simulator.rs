@@ -797,3 +797,40 @@ fn a_solver_that_cannot_go_on_reports_time_and_state() {
         .collect();
     assert_eq!(left, ["p.toml"], "outputs left behind");
 }
+
+/// The load-dependent friction law (an option beside the paper's viscous traction) runs end to
+/// end: finite output, the cage carried round near its kinematic speed (FTF × shaft) by the
+/// loaded balls, and a cage motion that differs from the viscous law's, so the option is
+/// really in force.
+#[test]
+fn load_dependent_friction_runs_end_to_end() {
+    use angle_diag::sim::params::TractionLaw;
+    let cage_speed = |law: TractionLaw| {
+        let p = SimParams {
+            traction_law: law,
+            sample_rate_hz: 10_000.0,
+            ..SimParams::default()
+        };
+        let out = simulate(&p, &SpeedProfile::Constant { speed_rpm: 60.0 }, 0.6, |_| {}).unwrap();
+        assert!(out.recording.accel.iter().all(|a| a.is_finite()));
+        let cage = &out.channels.cage_angle_deg;
+        let n = cage.len();
+        // Over the last half: degrees per second against the shaft's 360 °/s.
+        let rate = (cage[n - 1] - cage[n / 2]) / ((n - 1 - n / 2) as f64 / 10_000.0);
+        rate / 360.0
+    };
+    let ftf = SimParams::default().geometry().unwrap().orders().ftf;
+    let viscous = cage_speed(TractionLaw::Viscous);
+    let friction = cage_speed(TractionLaw::LoadDependent {
+        friction_coefficient: 0.05,
+        creep_speed_m_s: 1e-4,
+    });
+    // Measured: viscous 0.441216, friction 0.441223 against FTF 0.441176 (1e-4 apart).
+    for r in [viscous, friction] {
+        assert!((r - ftf).abs() < 0.01 * ftf, "cage ratio {r} vs FTF {ftf}");
+    }
+    assert!(
+        (viscous - friction).abs() > 1e-6 * ftf,
+        "{viscous} {friction}"
+    );
+}
