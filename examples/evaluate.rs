@@ -46,7 +46,10 @@
 //! # Options
 //! `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
 //! mixed|catalogue|paper`, `--threads N`, `--direction-z Z` (the peak stage's cross-direction consistency threshold;
-//! `-inf` turns it off), `--verbose` (one line per case), `--case SEED` (one
+//! `-inf` turns it off), `--consistency required|report` (the cross-pass consistency test of
+//! `angle_diag::consistency`: drop inconsistent peaks, the default, or only report the counts),
+//! `--consistency-pi P` and `--consistency-alpha A` (its cell exceedance and level),
+//! `--verbose` (one line per case), `--case SEED` (one
 //! case in detail, `--png PATH` draws its histogram), `--write DIR` (write every case as
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
 //! flags that read it; the CSVs can be large).
@@ -58,6 +61,7 @@ use std::time::Instant;
 
 use angle_diag::angle::{AngleCalibration, AngleUnit};
 use angle_diag::catalogue;
+use angle_diag::consistency::ConsistencyMode;
 use angle_diag::diagnose::{diagnose, DiagnoseConfig};
 use angle_diag::histogram::BandStatistic;
 use angle_diag::ingest::{read_csv, ColumnSpec, IngestConfig, TimeBase};
@@ -70,6 +74,12 @@ use angle_diag::{FaultKind, Recording};
 /// `--direction-z`: overrides [`angle_diag::peaks::PeakConfig::direction_consistency_z`].
 static DIRECTION_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 
+/// `--consistency`: overrides the cross-pass consistency mode.
+static CONSISTENCY: std::sync::OnceLock<ConsistencyMode> = std::sync::OnceLock::new();
+/// `--consistency-pi P`, `--consistency-alpha A`: the cell exceedance and the test's level.
+static CONSISTENCY_PI: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+static CONSISTENCY_ALPHA: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+
 /// The diagnosis settings of every case: the defaults, with the `--statistic` and
 /// `--direction-z` overrides.
 fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
@@ -77,6 +87,15 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     cfg.histogram.statistic = statistic;
     if let Some(&z) = DIRECTION_Z.get() {
         cfg.peaks.direction_consistency_z = z;
+    }
+    if let Some(&m) = CONSISTENCY.get() {
+        cfg.peaks.pass_consistency.mode = m;
+    }
+    if let Some(&p) = CONSISTENCY_PI.get() {
+        cfg.peaks.pass_consistency.cell_exceedance = p;
+    }
+    if let Some(&a) = CONSISTENCY_ALPHA.get() {
+        cfg.peaks.pass_consistency.false_alarm_probability = a;
     }
     cfg
 }
@@ -712,6 +731,25 @@ fn main() {
     if let Some(z) = get("--direction-z").and_then(|s| s.parse::<f64>().ok()) {
         let _ = DIRECTION_Z.set(z);
     }
+    if let Some(p) = get("--consistency-pi").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = CONSISTENCY_PI.set(p);
+    }
+    if let Some(a) = get("--consistency-alpha").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = CONSISTENCY_ALPHA.set(a);
+    }
+    match get("--consistency").as_deref() {
+        None => {}
+        Some("required") => {
+            let _ = CONSISTENCY.set(ConsistencyMode::Required);
+        }
+        Some("report") => {
+            let _ = CONSISTENCY.set(ConsistencyMode::ReportOnly);
+        }
+        Some(other) => {
+            eprintln!("unknown --consistency {other}: expected required or report");
+            std::process::exit(2);
+        }
+    }
     let write_dir = get("--write").map(PathBuf::from);
     if let Some(dir) = &write_dir {
         if let Err(e) = std::fs::create_dir_all(dir) {
@@ -739,6 +777,12 @@ fn main() {
         let rec = read_back(&csv).expect("round trip");
         let d = diagnose(&rec, &diagnose_config(&case, statistic)).expect("diagnose");
         println!("{}", angle_diag::report::text(&d, None));
+        for g in &d.peaks.groups {
+            println!(
+                "group {:8.2}°: pass consistency {:?}",
+                g.angle_deg, g.pass_consistency
+            );
+        }
         if let Some(png) = get("--png") {
             let fig = angle_diag::plot::HistogramFigure {
                 histogram: &d.histogram,

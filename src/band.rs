@@ -884,6 +884,7 @@ mod tests {
             amplitude: 1.0,
             z,
             passes: 1,
+            pass_consistency: None,
             peaks: vec![],
         };
         p.groups = vec![g(100.0)];

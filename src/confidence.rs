@@ -18,7 +18,11 @@
 //! histogram ([`crate::peaks::PeakAnalysis::z_threshold_max`]; conservative where bands hold
 //! different numbers of pass-peak terms) and `R` is its recurrence:
 //! - passes: `R_p = 1 − 2^{−(p + 1)}` for a group covered by `p` passes (0.75 for one pass,
-//!   0.875 for two, 0.97 for four): a hit seen once cannot be told from a one-off impulse;
+//!   0.875 for two, 0.97 for four): a hit seen once cannot be told from a one-off impulse.
+//!   Where the cross-pass consistency test ran on the group ([`crate::consistency`]) and
+//!   enough passes covered it, `p` is the number of passes that *hit* it (`k` of `n`), not
+//!   of those that covered it: a group the envelope rose at on 3 of 12 passes is weaker
+//!   evidence than one it rose at on all 12;
 //! - directions: where both the forward and the reverse strokes cover the group, a real fault
 //!   hit shows in both (the same spall is struck whichever way the shaft turns), a spurious
 //!   impulse in one only. With `e_f`, `e_r` the rises of the strongest band within ±2 bands
@@ -47,6 +51,7 @@
 
 use serde::Serialize;
 
+use crate::consistency::BandVerdict;
 use crate::histogram::AngleHistogram;
 use crate::matching::{MatchResult, Verdict};
 use crate::peaks::{PeakAnalysis, PeakGroup};
@@ -138,7 +143,11 @@ fn group_confidence(
     cfg: &ConfidenceConfig,
 ) -> GroupConfidence {
     let significance = margin_confidence(g.z / thr - 1.0, cfg.margin_scale);
-    let rp = 1.0 - 0.5f64.powi(g.passes as i32 + 1);
+    let seen = match g.pass_consistency {
+        Some(c) if c.verdict != BandVerdict::Undetermined => c.passes_hit,
+        _ => g.passes,
+    };
+    let rp = 1.0 - 0.5f64.powi(seen as i32 + 1);
     let w = cfg.direction_search_bands;
     let rise = |r: usize| -> Option<f64> {
         let mut best: Option<f64> = None;
@@ -317,7 +326,13 @@ mod tests {
         // A spall hit at 40.5° on both strokes; an impulse at 200.5° on the forward stroke only,
         // made strong enough to be significant.
         let h = two_pass_hist(&[(40.5, 6.0, 0), (40.5, 6.0, 1), (200.5, 12.0, 0)], 11);
-        let p = find(&h, &PeakConfig::default());
+        // The peak stage's direction check would drop the impulse; this test is about the
+        // confidence of one that survives it.
+        let cfg = PeakConfig {
+            direction_consistency_z: f64::NEG_INFINITY,
+            ..PeakConfig::default()
+        };
+        let p = find(&h, &cfg);
         let c = groups(&h, &p, &ConfidenceConfig::default());
         let at = |deg: f64| {
             p.groups

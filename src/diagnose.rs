@@ -47,6 +47,7 @@ use crate::band::{select_band, BandSearchConfig, BandSelection, RescoreStages};
 use crate::bearing::{BearingGeometry, CharacteristicAngles, Orders};
 use crate::companion::{self, Companion, CompanionConfig, CompanionSearch};
 use crate::confidence::{self, ConfidenceConfig, GroupConfidence};
+use crate::consistency::{ConsistencyAccumulator, PassConsistency};
 use crate::error::DiagnoseError;
 use crate::filter::butterworth_bandpass;
 use crate::histogram::{self, AngleHistogram, HistogramConfig};
@@ -320,10 +321,12 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         &shaft.passes,
         &cfg.histogram,
     )?;
+    let consistency = pass_consistency(&shaft, &amp, &hist, &peak_cfg)?;
     let mut orders_acc = order_accumulator(&cfg.geometry, &cfg.order)?;
     push_moving(&mut orders_acc, &shaft.angle_deg, &amp, &shaft.direction)?;
     drop(amp);
     let peaks = peaks::find(&hist, &peak_cfg);
+    let peaks = peaks::require_consistency(&hist, peaks, &consistency, &peak_cfg);
     let motion = summarise_motion(&shaft, &hist, &peaks);
     let ev = assess(cfg, &hist, &peaks, orders_acc);
     let explanation = explain(&ev, &peaks, &angles, &motion);
@@ -351,6 +354,32 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         order_evidence: ev.order_evidence,
         severity: ev.severity,
     })
+}
+
+/// Per-pass band maxima of the envelope ([`crate::consistency`]), pass by pass; a recording
+/// without passes counts as one.
+fn pass_consistency(
+    shaft: &angle::ShaftAngle,
+    amp: &[f64],
+    hist: &AngleHistogram,
+    peak_cfg: &PeakConfig,
+) -> Result<PassConsistency, DiagnoseError> {
+    let mut acc = ConsistencyAccumulator::new(hist.bin_width_deg)?;
+    let n = amp.len().min(shaft.angle_deg.len());
+    if shaft.passes.is_empty() {
+        acc.push(&shaft.angle_deg[..n], &amp[..n], &shaft.direction[..n], 0)?;
+    }
+    for (i, p) in shaft.passes.iter().enumerate() {
+        let end = p.end.min(n);
+        let start = p.start.min(end);
+        acc.push(
+            &shaft.angle_deg[start..end],
+            &amp[start..end],
+            &shaft.direction[start..end],
+            i,
+        )?;
+    }
+    Ok(acc.finish(&peak_cfg.pass_consistency))
 }
 
 /// The order-spectrum accumulator for a bearing: `samples_per_rev` raised to at least four

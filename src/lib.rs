@@ -8,6 +8,7 @@ pub mod bearing;
 pub mod catalogue;
 pub mod companion;
 pub mod confidence;
+pub mod consistency;
 pub mod diagnose;
 pub mod error;
 pub mod filter;

@@ -64,6 +64,9 @@
 
 use serde::Serialize;
 
+use crate::consistency::{
+    BandConsistency, BandVerdict, ConsistencyConfig, ConsistencyMode, PassConsistency,
+};
 use crate::histogram::{AngleHistogram, BandStatistic};
 
 /// Peak-finding settings.
@@ -88,6 +91,9 @@ pub struct PeakConfig {
     /// is dropped as a one-off impulse (see the module docs). `f64::NEG_INFINITY` turns the
     /// check off. Default 2.0.
     pub direction_consistency_z: f64,
+    /// Cross-pass consistency, applied by [`require_consistency`] (see
+    /// [`crate::consistency`]). Default [`ConsistencyConfig::default`].
+    pub pass_consistency: ConsistencyConfig,
 }
 
 impl Default for PeakConfig {
@@ -100,6 +106,7 @@ impl Default for PeakConfig {
             z_margin: 0.5,
             min_prominence: 0.05,
             direction_consistency_z: 2.0,
+            pass_consistency: ConsistencyConfig::default(),
         }
     }
 }
@@ -130,6 +137,9 @@ pub struct PeakGroup {
     pub z: f64,
     /// Passes that covered the group's centre.
     pub passes: u32,
+    /// Cross-pass consistency of the group's most consistent peak (`k` of `n` passes), when
+    /// [`require_consistency`] ran.
+    pub pass_consistency: Option<BandConsistency>,
     /// The peaks, by angle.
     pub peaks: Vec<Peak>,
 }
@@ -511,34 +521,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
         }
     }
 
-    let mut groups: Vec<PeakGroup> = Vec::new();
-    let mut current: Vec<Peak> = Vec::new();
-    let flush = |current: &mut Vec<Peak>, groups: &mut Vec<PeakGroup>| {
-        if current.is_empty() {
-            return;
-        }
-        let first = current[0].angle_deg;
-        let last = current[current.len() - 1].angle_deg;
-        let centre = 0.5 * (first + last);
-        let band = h.band_of(centre).unwrap_or(current[0].band);
-        groups.push(PeakGroup {
-            angle_deg: centre,
-            width_deg: last - first,
-            amplitude: current.iter().map(|p| p.amplitude).fold(0.0, f64::max),
-            z: current.iter().map(|p| p.z).fold(f64::MIN, f64::max),
-            passes: h.passes[band],
-            peaks: std::mem::take(current),
-        });
-    };
-    for p in &peaks {
-        if let Some(last) = current.last() {
-            if p.angle_deg - last.angle_deg > cfg.merge_deg {
-                flush(&mut current, &mut groups);
-            }
-        }
-        current.push(*p);
-    }
-    flush(&mut current, &mut groups);
+    let groups = group_peaks(h, &peaks, cfg.merge_deg, None);
 
     let mut tested_mask = vec![false; n];
     for &k in &tested {
@@ -557,11 +540,182 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     }
 }
 
+/// Merges peaks closer than `merge_deg` into groups.
+fn group_peaks(
+    h: &AngleHistogram,
+    peaks: &[Peak],
+    merge_deg: f64,
+    consistency: Option<&PassConsistency>,
+) -> Vec<PeakGroup> {
+    let mut groups: Vec<PeakGroup> = Vec::new();
+    let mut current: Vec<Peak> = Vec::new();
+    let flush = |current: &mut Vec<Peak>, groups: &mut Vec<PeakGroup>| {
+        if current.is_empty() {
+            return;
+        }
+        let first = current[0].angle_deg;
+        let last = current[current.len() - 1].angle_deg;
+        let centre = 0.5 * (first + last);
+        let band = h.band_of(centre).unwrap_or(current[0].band);
+        // The group's consistency is that of its most consistent peak.
+        let pass_consistency = consistency.and_then(|c| {
+            current
+                .iter()
+                .filter_map(|p| c.at(p.angle_deg).copied())
+                .min_by(|a, b| a.tail_probability.total_cmp(&b.tail_probability))
+        });
+        groups.push(PeakGroup {
+            angle_deg: centre,
+            width_deg: last - first,
+            amplitude: current.iter().map(|p| p.amplitude).fold(0.0, f64::max),
+            z: current.iter().map(|p| p.z).fold(f64::MIN, f64::max),
+            passes: h.passes[band],
+            pass_consistency,
+            peaks: std::mem::take(current),
+        });
+    };
+    for p in peaks {
+        if let Some(last) = current.last() {
+            if p.angle_deg - last.angle_deg > merge_deg {
+                flush(&mut current, &mut groups);
+            }
+        }
+        current.push(*p);
+    }
+    flush(&mut current, &mut groups);
+    groups
+}
+
+/// Applies the cross-pass consistency test ([`crate::consistency`]) to the peaks of
+/// [`find`]: with [`ConsistencyMode::Required`], a peak over a band that enough passes covered
+/// is dropped unless the band is consistent, at the level `α / N` with `N` the candidate peaks
+/// tested; bands with too few passes keep their peaks. The groups are rebuilt and carry their
+/// counts.
+pub fn require_consistency(
+    h: &AngleHistogram,
+    mut analysis: PeakAnalysis,
+    consistency: &PassConsistency,
+    cfg: &PeakConfig,
+) -> PeakAnalysis {
+    let cc = &cfg.pass_consistency;
+    // The test is repeated once per candidate peak that enough passes covered (Bonferroni).
+    let tests = analysis
+        .peaks
+        .iter()
+        .filter(|p| {
+            consistency
+                .at(p.angle_deg)
+                .is_some_and(|c| c.passes >= cc.min_passes.max(1))
+        })
+        .count();
+    let mut judged = consistency.clone();
+    judged.judge(tests, cc);
+    if cc.mode == ConsistencyMode::Required {
+        analysis.peaks.retain(|p| {
+            judged
+                .at(p.angle_deg)
+                .map_or(true, |c| c.verdict != BandVerdict::Inconsistent)
+        });
+    }
+    analysis.groups = group_peaks(h, &analysis.peaks, cfg.merge_deg, Some(&judged));
+    analysis
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::angle::{Direction, Pass};
     use crate::histogram::{build, HistogramConfig};
+
+    /// Twelve passes of a 120° stroke, 40 samples a degree, Rayleigh noise; a hit of height 5
+    /// at 60° on every pass, and one impulse of height 10 (twice the hit) on one pass each at
+    /// 25°, 95° and 105°. Returns the peaks' angles with the cross-pass check in `mode`.
+    fn one_off_impulses(mode: ConsistencyMode) -> Vec<f64> {
+        let (passes_n, stroke, per_deg) = (12usize, 120.0, 40usize);
+        let n = (stroke * per_deg as f64) as usize;
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let impulses = [(1usize, 25.0), (4, 95.0), (7, 105.0)];
+        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
+        for p in 0..passes_n {
+            let forward = p % 2 == 0;
+            let start = angle.len();
+            for i in 0..n {
+                let x = (i as f64 + 0.5) / per_deg as f64;
+                let a = if forward { x } else { stroke - x };
+                let mut e = (-2.0 * uniform().ln()).sqrt();
+                let near = |c: f64| (a - c).abs() < 0.6 / per_deg as f64;
+                if near(60.0) {
+                    e += 5.0;
+                }
+                if impulses.iter().any(|&(ip, ia)| ip == p && near(ia)) {
+                    e += 10.0;
+                }
+                angle.push(a);
+                amp.push(e);
+                dir.push(if forward {
+                    Direction::Forward
+                } else {
+                    Direction::Reverse
+                });
+            }
+            passes.push(Pass {
+                start,
+                end: angle.len(),
+                direction: dir[start],
+                start_deg: angle[start],
+                end_deg: angle[angle.len() - 1],
+            });
+        }
+        let hcfg = HistogramConfig {
+            bin_width_deg: 1.0,
+            statistic: BandStatistic::PassPeak,
+        };
+        let h = build(&angle, &amp, &dir, &passes, &hcfg).unwrap();
+        let mut cfg = PeakConfig {
+            direction_consistency_z: f64::NEG_INFINITY,
+            ..PeakConfig::default()
+        };
+        cfg.pass_consistency.mode = mode;
+        let mut acc = crate::consistency::ConsistencyAccumulator::new(1.0).unwrap();
+        for (i, p) in passes.iter().enumerate() {
+            let r = p.start..p.end;
+            acc.push(&angle[r.clone()], &amp[r.clone()], &dir[r], i)
+                .unwrap();
+        }
+        let cons = acc.finish(&cfg.pass_consistency);
+        let found = require_consistency(&h, find(&h, &cfg), &cons, &cfg);
+        let g = found
+            .groups
+            .iter()
+            .find(|g| (g.angle_deg - 60.0).abs() < 1.5)
+            .expect("the recurring hit is found");
+        let c = g.pass_consistency.expect("counts");
+        assert_eq!(c.passes, 12);
+        assert!(c.passes_hit >= 11, "{c:?}");
+        found.peaks.iter().map(|p| p.angle_deg).collect()
+    }
+
+    fn has_impulse(peaks: &[f64]) -> bool {
+        peaks
+            .iter()
+            .any(|a| [25.0, 95.0, 105.0].iter().any(|c| (a - c).abs() < 1.5))
+    }
+
+    #[test]
+    fn pass_consistency_rejects_one_off_impulses_and_keeps_a_recurring_hit() {
+        let kept = one_off_impulses(ConsistencyMode::Required);
+        assert!(kept.iter().any(|a| (a - 60.0).abs() < 1.5), "{kept:?}");
+        assert!(!has_impulse(&kept), "{kept:?}");
+        // Without the check the impulses are significant peaks: the test above needs it.
+        let all = one_off_impulses(ConsistencyMode::ReportOnly);
+        assert!(has_impulse(&all), "{all:?}");
+    }
 
     fn noisy_hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
         // 200 samples per degree over 0..300°, uniform noise in [0, 1), plus bumps.

@@ -22,6 +22,7 @@ use std::fmt::Write;
 use serde::Serialize;
 
 use crate::bearing::{CharacteristicAngles, FaultKind, Orders};
+use crate::consistency::BandConsistency;
 use crate::diagnose::{BandSource, Diagnosis, MotionSummary};
 use crate::matching::CombEvidence;
 use crate::order::OrderEvidence;
@@ -66,6 +67,10 @@ pub struct GroupJson {
     pub recurrence: f64,
     /// Forward/reverse balance, where both directions cover the group.
     pub direction_balance: Option<f64>,
+    /// Cross-pass consistency: `passes_hit` of `passes`, the binomial tail and the verdict
+    /// (`consistent`, `inconsistent`, `undetermined` under 3 passes); see
+    /// [`crate::consistency`].
+    pub pass_consistency: Option<BandConsistency>,
 }
 
 /// A fault hypothesis with its score and its evidence.
@@ -298,6 +303,7 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
                 significance: c.map_or(0.0, |c| c.significance),
                 recurrence: c.map_or(0.0, |c| c.recurrence),
                 direction_balance: c.and_then(|c| c.direction_balance),
+                pass_consistency: g.pass_consistency,
             })
             .collect(),
         scores: d

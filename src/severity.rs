@@ -195,6 +195,7 @@ mod tests {
             amplitude: 1.0,
             z: 10.0,
             passes: 2,
+            pass_consistency: None,
             peaks: peaks_deg
                 .iter()
                 .map(|&a| Peak {
