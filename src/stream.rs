@@ -66,6 +66,7 @@ use std::collections::VecDeque;
 
 use crate::amplitude::AmplitudeStream;
 use crate::angle::{self, classify, Direction, PassTracker, SmoothedAngleStream, Unwrapper};
+use crate::consistency::ConsistencyAccumulator;
 use crate::diagnose::{
     check_settings, choose_band, conclude, end_guard_samples, order_accumulator, peak_config,
     resolve_band, BandOutcome, DiagnoseConfig, Diagnosis, MotionStats,
@@ -237,6 +238,8 @@ struct Running {
     histogram: HistogramAccumulator,
     /// The envelope order spectrum, fed the same samples as the histogram.
     orders: OrderAccumulator,
+    /// The per-pass recurrence of every band, fed the same samples.
+    consistency: ConsistencyAccumulator,
     band: BandOutcome,
     peak_cfg: PeakConfig,
     /// End guard at the start, and its largest value at the end (before the record's length
@@ -397,6 +400,7 @@ impl StreamDiagnoser {
             &self.cfg,
             &run.peak_cfg,
             hist,
+            run.consistency.finish(&run.peak_cfg.pass_consistency),
             run.orders,
             &stats,
             run.band,
@@ -445,6 +449,7 @@ impl StreamDiagnoser {
             passes: PassTracker::new(fs),
             histogram: HistogramAccumulator::new(&cfg.histogram, chunk_len)?,
             orders: order_accumulator(&cfg.geometry, &cfg.order)?,
+            consistency: ConsistencyAccumulator::new(cfg.histogram.bin_width_deg)?,
             band: BandOutcome {
                 band_hz,
                 band_source,
@@ -531,13 +536,10 @@ impl StreamDiagnoser {
             run.range[0] = run.range[0].min(angle_deg);
             run.range[1] = run.range[1].max(angle_deg);
             run.speeds.push(speed.abs());
-            run.histogram.push(
-                angle_deg,
-                amp,
-                dir,
-                pass.expect("a moving sample has a pass"),
-            );
+            let pass = pass.expect("a moving sample has a pass");
+            run.histogram.push(angle_deg, amp, dir, pass);
             run.orders.push(&[angle_deg], &[amp])?;
+            run.consistency.push(&[angle_deg], &[amp], &[dir], pass)?;
             run.next += 1;
         }
         if eof {
