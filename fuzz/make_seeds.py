@@ -50,3 +50,23 @@ for name, (head, step, angle_col) in pipeline.items():
         prev = g
         body += struct.pack("<hh", a, max(-32768, min(32767, round(d * 1000))))
     (out / "pipeline" / name[:-4]).write_bytes(bytes(body))
+
+# stream_ingest: selector, rows per chunk - 1, bytes per read (0 whole) + the first 60 lines.
+stream_ingest = {
+    "outer_race_paper.csv": [(0, 6, 7), (1 | 4, 0, 0)],
+    "inner_race_pot_volts.csv": [(2 | 8, 15, 64)],
+    "outer_race_oneway_encoder.csv": [(1 | 4 | 16, 255, 1)],
+}
+(out / "stream_ingest").mkdir(parents=True, exist_ok=True)
+for name, heads in stream_ingest.items():
+    head = "".join(open(data / name).readlines()[:60]).encode()
+    for h in heads:
+        tag = "-".join(map(str, h))
+        (out / "stream_ingest" / f"{name[:-4]}-{tag}").write_bytes(bytes(h) + head)
+
+# stream_pipeline: the pipeline seeds' settings + chunk (x16), selection (x32), push seed, and
+# their first 2048 samples, so that a seed crosses a few chunks and the prefix.
+(out / "stream_pipeline").mkdir(parents=True, exist_ok=True)
+for (name, extra) in zip(pipeline, [(7, 15, 3), (3, 40, 9), (0, 3, 1), (20, 63, 200)]):
+    seed = (out / "pipeline" / name[:-4]).read_bytes()
+    (out / "stream_pipeline" / name[:-4]).write_bytes(seed[:4] + bytes(extra) + seed[4:4 + 4 * 2048])
