@@ -179,13 +179,7 @@ mod tests {
     use crate::peaks::{find, PeakConfig};
 
     fn hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
-        let mut state = seed;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testutil::uniform_lcg(seed);
         let n = 60_000;
         let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
         let amp: Vec<f64> = angle

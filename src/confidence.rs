@@ -269,13 +269,7 @@ mod tests {
     /// A forward and a reverse pass over 0..300°, uniform noise, bumps at the given angles in
     /// the given passes (0 forward, 1 reverse).
     fn two_pass_hist(bumps: &[(f64, f64, usize)], seed: u64) -> AngleHistogram {
-        let mut state = seed;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testutil::uniform_lcg(seed);
         let n = 60_000;
         let mut angle = Vec::with_capacity(2 * n);
         let mut amp = Vec::with_capacity(2 * n);

@@ -741,13 +741,7 @@ mod tests {
     fn pass_peak_matches_brute_force_with_uneven_speed() {
         // Oscillation whose speed varies along the stroke, so that bands near the ends hold
         // several times the median number of samples and are split into chunks.
-        let mut state = 77u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testutil::uniform_lcg(77u64);
         let n = 6000;
         let angle: Vec<f64> = (0..n)
             .map(|i| 40.0 * (i as f64 * std::f64::consts::TAU / 2000.0).sin())
@@ -902,13 +896,7 @@ mod tests {
     /// brute-force pass peak, pushed in any chunking.
     #[test]
     fn accumulator_on_a_long_pass_matches_brute_force() {
-        let mut state = 99u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testutil::uniform_lcg(99u64);
         let n = 40_000;
         let angle: Vec<f64> = (0..n)
             .map(|i| {

@@ -28,3 +28,6 @@ pub mod synth;
 pub use bearing::{BearingGeometry, CharacteristicAngles, FaultKind, Orders};
 pub use error::{DiagnoseError, GeometryError, IngestError, PlotError};
 pub use recording::Recording;
+
+#[cfg(test)]
+mod testutil;

@@ -528,13 +528,7 @@ mod tests {
 
     /// A seeded uniform generator for test noise.
     fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        }
+        crate::testutil::uniform_lcg(seed)
     }
 
     /// One-way rotation with ±40 % speed variation: 0.1°/sample on average.

@@ -719,13 +719,7 @@ mod tests {
 
     fn noisy_hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
         // 200 samples per degree over 0..300°, uniform noise in [0, 1), plus bumps.
-        let mut state = seed;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testutil::uniform_lcg(seed);
         let n = 60_000;
         let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
         let amp: Vec<f64> = angle
@@ -799,13 +793,7 @@ mod tests {
     /// uniform noise in [0, 1); a hit of `hit` at 50.5° on every pass, and a one-off impulse of
     /// `spike` at 120.5° during the first pass only.
     fn oscillating_hist(hit: f64, spike: f64, seed: u64) -> AngleHistogram {
-        let mut state = seed;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = crate::testutil::uniform_lcg(seed);
         let per_pass = 20_000;
         let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
         for p in 0..4 {

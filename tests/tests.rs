@@ -3,6 +3,7 @@
 mod bad_input;
 mod batch;
 mod cli;
+mod common;
 mod pipeline;
 mod simulator;
 mod stream;

@@ -1,0 +1,14 @@
+//! Helpers for the unit tests only.
+
+/// A deterministic uniform generator on [0, 1) for test signals: Knuth's MMIX linear
+/// congruential step, top 53 bits. Tests need a seeded, dependency-free stream whose values are
+/// the same on every platform; its statistical quality is ample for noise fixtures.
+pub(crate) fn uniform_lcg(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
