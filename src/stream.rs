@@ -240,6 +240,10 @@ struct Running {
     orders: OrderAccumulator,
     /// The per-pass recurrence of every band, fed the same samples.
     consistency: ConsistencyAccumulator,
+    /// Moving samples of one pass waiting for the order and consistency accumulators, which
+    /// take slices: angle, envelope, direction, and the pass they belong to.
+    moving: (Vec<f64>, Vec<f64>, Vec<Direction>),
+    moving_pass: usize,
     band: BandOutcome,
     peak_cfg: PeakConfig,
     /// End guard at the start, and its largest value at the end (before the record's length
@@ -461,6 +465,8 @@ impl StreamDiagnoser {
             filtered: Vec::new(),
             amp_out: Vec::new(),
             angle_out: Vec::new(),
+            moving: (Vec::new(), Vec::new(), Vec::new()),
+            moving_pass: 0,
             amp_queue: VecDeque::new(),
             angle_queue: VecDeque::new(),
             next: 0,
@@ -538,10 +544,16 @@ impl StreamDiagnoser {
             run.speeds.push(speed.abs());
             let pass = pass.expect("a moving sample has a pass");
             run.histogram.push(angle_deg, amp, dir, pass);
-            run.orders.push(&[angle_deg], &[amp])?;
-            run.consistency.push(&[angle_deg], &[amp], &[dir], pass)?;
+            if pass != run.moving_pass {
+                run.flush_moving()?;
+                run.moving_pass = pass;
+            }
+            run.moving.0.push(angle_deg);
+            run.moving.1.push(amp);
+            run.moving.2.push(dir);
             run.next += 1;
         }
+        run.flush_moving()?;
         if eof {
             if let Some(p) = run.passes.finish() {
                 run.count_pass(&p);
@@ -552,6 +564,20 @@ impl StreamDiagnoser {
 }
 
 impl Running {
+    /// Hands the buffered moving samples of `moving_pass` to the order and consistency
+    /// accumulators.
+    fn flush_moving(&mut self) -> Result<(), DiagnoseError> {
+        let (angle, amp, dir) = &mut self.moving;
+        if !angle.is_empty() {
+            self.orders.push(angle, amp)?;
+            self.consistency.push(angle, amp, dir, self.moving_pass)?;
+            angle.clear();
+            amp.clear();
+            dir.clear();
+        }
+        Ok(())
+    }
+
     fn count_pass(&mut self, p: &angle::Pass) {
         match p.direction {
             Direction::Forward => self.by_direction[0] += 1,

@@ -154,6 +154,19 @@ fn streaming_equals_in_memory_on_every_bundled_recording() {
         assert_eq!(s.peaks.groups.len(), whole.peaks.groups.len(), "{name}");
         assert_eq!(s.motion.passes, whole.motion.passes, "{name}");
         assert_eq!(s.motion.wraps, whole.motion.wraps, "{name}");
+        // The per-pass recurrence of every group, and the order spectrum's applicability,
+        // come from the same samples on both paths.
+        for (gs, gw) in s.peaks.groups.iter().zip(&whole.peaks.groups) {
+            let k = |g: &angle_diag::peaks::PeakGroup| {
+                g.pass_consistency.map(|c| (c.passes_hit, c.passes))
+            };
+            assert_eq!(k(gs), k(gw), "{name}: group at {}°", gw.angle_deg);
+        }
+        assert_eq!(
+            std::mem::discriminant(&s.order_evidence),
+            std::mem::discriminant(&whole.order_evidence),
+            "{name}"
+        );
         let rel = (s.motion.median_speed_rpm / whole.motion.median_speed_rpm - 1.0).abs();
         assert!(rel < 5e-4, "{name}: median speed {rel:e}");
         let diff = histogram_difference(&s, &whole);
