@@ -182,6 +182,31 @@ impl fmt::Debug for EnvelopeDetector {
 }
 
 impl EnvelopeDetector {
+    /// Tapers the loaded block's interior edges (`left`, `right`: the block has context on
+    /// that side) and puts its Hilbert transform into `transformed`. Shared by the in-memory
+    /// and the streamed envelope, so both treat a block alike.
+    fn taper_and_transform(&mut self, left: bool, right: bool) {
+        if left {
+            for (b, w) in self.block.iter_mut().zip(&self.ramp) {
+                *b *= w;
+            }
+        }
+        if right {
+            for (b, w) in self.block.iter_mut().rev().zip(&self.ramp) {
+                *b *= w;
+            }
+        }
+        transform_block(
+            self.forward.as_ref(),
+            self.inverse.as_ref(),
+            &mut self.block,
+            &mut self.spectrum,
+            &mut self.transformed,
+            &mut self.scratch_forward,
+            &mut self.scratch_inverse,
+        );
+    }
+
     /// Plans the block FFTs.
     ///
     /// # Errors
@@ -278,25 +303,7 @@ impl EnvelopeDetector {
             for (b, &v) in self.block.iter_mut().zip(&x[start..end]) {
                 *b = v - mean;
             }
-            if start > 0 {
-                for (b, w) in self.block.iter_mut().zip(&self.ramp) {
-                    *b *= w;
-                }
-            }
-            if end < n {
-                for (b, w) in self.block.iter_mut().rev().zip(&self.ramp) {
-                    *b *= w;
-                }
-            }
-            transform_block(
-                self.forward.as_ref(),
-                self.inverse.as_ref(),
-                &mut self.block,
-                &mut self.spectrum,
-                &mut self.transformed,
-                &mut self.scratch_forward,
-                &mut self.scratch_inverse,
-            );
+            self.taper_and_transform(start > 0, end < n);
             out[written..keep_end]
                 .copy_from_slice(&self.transformed[written - start..keep_end - start]);
             written = keep_end;
@@ -437,25 +444,7 @@ impl AmplitudeStream {
     /// tapered as [`EnvelopeDetector::hilbert_into`] does.
     fn block(det: &mut EnvelopeDetector, x: &[f64], taper_left: bool, taper_right: bool) {
         det.block.copy_from_slice(x);
-        if taper_left {
-            for (b, w) in det.block.iter_mut().zip(&det.ramp) {
-                *b *= w;
-            }
-        }
-        if taper_right {
-            for (b, w) in det.block.iter_mut().rev().zip(&det.ramp) {
-                *b *= w;
-            }
-        }
-        transform_block(
-            det.forward.as_ref(),
-            det.inverse.as_ref(),
-            &mut det.block,
-            &mut det.spectrum,
-            &mut det.transformed,
-            &mut det.scratch_forward,
-            &mut det.scratch_inverse,
-        );
+        det.taper_and_transform(taper_left, taper_right);
     }
 }
 

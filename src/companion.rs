@@ -210,7 +210,7 @@ mod tests {
     fn a_weak_hit_one_characteristic_angle_away_is_found() {
         // A strong hit at 60.5° and a weaker one 102° further, too weak for the whole-histogram
         // test, strong enough for the targeted one.
-        let weak = (1..200).map(|i| i as f64 * 0.05).find(|&hgt| {
+        let run = |hgt: f64| {
             let h = hist(&[(60.5, 8.0), (162.5, hgt)], 5);
             let p = find(&h, &PeakConfig::default());
             let c = search(
@@ -223,21 +223,14 @@ mod tests {
                 4,
                 &CompanionConfig::default(),
             );
+            (p, c)
+        };
+        let weak = (1..200).map(|i| i as f64 * 0.05).find(|&hgt| {
+            let (p, c) = run(hgt);
             p.groups.len() == 1 && c.iter().any(|c| (c.angle_deg - 162.5).abs() < 1.0)
         });
         let hgt = weak.expect("some height is found by the targeted test only");
-        let h = hist(&[(60.5, 8.0), (162.5, hgt)], 5);
-        let p = find(&h, &PeakConfig::default());
-        let c = search(
-            &h,
-            &p,
-            &hyp(),
-            60.5,
-            14.0,
-            1.5,
-            4,
-            &CompanionConfig::default(),
-        );
+        let (p, c) = run(hgt);
         let found = c
             .iter()
             .find(|c| (c.angle_deg - 162.5).abs() < 1.0)

@@ -502,20 +502,11 @@ fn contact_angle_uncertainty_widens_the_windows_and_is_checked() {
         loose[0] < known[0] - 0.3 && loose[1] >= known[1] - 1e-9,
         "{known:?} {loose:?}"
     );
-    let e = fails(&[
-        "diagnose",
-        data("outer_race_paper.csv").to_str().unwrap(),
-        "--bearing",
-        "paper",
-        "--time-col",
-        "time_s",
-        "--accel-col",
-        "accel_y_m_s2",
-        "--angle-col",
-        "shaft_angle_deg",
-        "--contact-angle-uncertainty",
-        "90",
-    ]);
+    let path = data("outer_race_paper.csv");
+    let mut args = vec!["diagnose", path.to_str().unwrap()];
+    args.extend_from_slice(&PAPER_COLUMNS);
+    args.extend_from_slice(&["--contact-angle-uncertainty", "90"]);
+    let e = fails(&args);
     assert!(e.contains("--contact-angle-uncertainty"), "{e}");
 }
 
