@@ -17,12 +17,11 @@ use anyhow::{anyhow, bail, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use angle_diag::amplitude::AmplitudeKind;
-use angle_diag::angle::{AngleCalibration, AngleUnit};
+use angle_diag::angle::AngleUnit;
 use angle_diag::bearing::BearingGeometry;
 use angle_diag::catalogue;
-use angle_diag::diagnose::{BandChoice, DiagnoseConfig};
+use angle_diag::diagnose::BandChoice;
 use angle_diag::histogram::BandStatistic;
-use angle_diag::ingest::{ColumnSpec, IngestConfig, TimeBase};
 use angle_diag::matching::Verdict;
 use angle_diag::plot::{band_png, histogram_png, BandFigure, HistogramFigure};
 use angle_diag::report;
@@ -54,6 +53,13 @@ Examples:
   # From standard input, exit code 1 if a fault is found:
   logger-export | angle-diag diagnose - --bearing 6205 --sample-rate 25600 \\
       --accel-col acc --angle-col enc_deg --fail-on-fault --quiet
+  # Settings from a mapping file, overridden by the sidecar line3/rec.csv.toml (or rec.toml):
+  angle-diag diagnose line3/rec.csv --config loggers.toml --verbose
+
+Settings, later layers winning key by key (as in batch): the flags, then the [[recording]]
+entries of --config whose glob matches FILE, then its sidecar (rec.csv.toml or rec.toml beside
+rec.csv). Standard input (-) has no sidecar and matches no --config entry. The README
+(\"Recording settings\") documents the keys.
 
 Exit codes: 0 diagnosed (whatever the verdict); 1 with --fail-on-fault, a fault was found;
 2 bad arguments, bad input or an I/O error (nothing half-written is left).";
@@ -153,14 +159,6 @@ impl GeometryArgs {
             || self.contact_angle.is_some()
     }
 
-    /// True for a catalogue entry whose internal geometry is estimated.
-    fn is_estimated(&self) -> bool {
-        self.bearing
-            .as_deref()
-            .and_then(|n| catalogue::lookup(n).ok())
-            .is_some_and(|e| !e.provenance.is_published())
-    }
-
     fn geometry(&self) -> Result<BearingGeometry> {
         if let Some(name) = &self.bearing {
             return Ok(catalogue::lookup(name)?.geometry());
@@ -234,51 +232,7 @@ struct DiagnoseArgs {
     /// The recording: a CSV with a header row (`-` reads standard input).
     file: PathBuf,
     #[command(flatten)]
-    geometry: GeometryArgs,
-    /// Time column (name or 0-based index), in seconds.
-    #[arg(long, value_name = "NAME|INDEX", conflicts_with = "sample_rate")]
-    time_col: Option<String>,
-    /// Sample rate in Hz, when the file has no time column.
-    #[arg(long, value_name = "HZ")]
-    sample_rate: Option<f64>,
-    /// Acceleration column (name or 0-based index).
-    #[arg(long, value_name = "NAME|INDEX")]
-    accel_col: String,
-    /// Shaft-angle column (name or 0-based index).
-    #[arg(long, value_name = "NAME|INDEX")]
-    angle_col: String,
-    /// Unit of the angle column.
-    #[arg(long, value_enum, default_value = "deg")]
-    angle_unit: UnitArg,
-    /// Potentiometer gain, degrees per volt (with --angle-unit volt).
-    #[arg(long, value_name = "K", allow_negative_numbers = true)]
-    deg_per_volt: Option<f64>,
-    /// Offset added to the angle after conversion, degrees (write negative values as
-    /// --angle-offset=-170 or --angle-offset -170).
-    #[arg(
-        long,
-        value_name = "DEG",
-        default_value_t = 0.0,
-        allow_negative_numbers = true
-    )]
-    angle_offset: f64,
-    /// Band-pass band in Hz, e.g. 800:5000 (default: chosen from the recording by a kurtogram
-    /// search, stated in the report).
-    #[arg(long, value_name = "LO:HI")]
-    band: Option<String>,
-    /// Butterworth order of the band-pass (a band-pass of order N has 2N poles).
-    #[arg(long, default_value_t = 4)]
-    filter_order: usize,
-    /// Width of the angle bands, degrees (0.1–10; the paper uses 1–5).
-    #[arg(long, value_name = "DEG", default_value_t = 1.0)]
-    bin_width: f64,
-    /// Amplitude measure: the envelope of the band-passed signal, or its absolute value.
-    #[arg(long, value_enum, default_value = "envelope")]
-    amplitude: AmplitudeArg,
-    /// Band statistic: each pass's peak in the band averaged over passes (finds hits at slow
-    /// speed), or the paper's plain mean of all samples in the band, or their RMS.
-    #[arg(long, value_enum, default_value = "pass-peak")]
-    statistic: StatisticArg,
+    recording: settings::RecordingArgs,
     /// Write the JSON report to PATH (`-` for standard output, instead of the text report).
     #[arg(long, value_name = "PATH|-")]
     json: Option<PathBuf>,
@@ -288,10 +242,6 @@ struct DiagnoseArgs {
     /// Draw the band search (a kurtogram map of the candidate bands) to a PNG file.
     #[arg(long, value_name = "PATH", conflicts_with = "band")]
     band_png: Option<PathBuf>,
-    /// Uncertainty of the contact angle, ± degrees: widens the window of expected hit
-    /// spacings (default 5 for a catalogue entry whose geometry is estimated, else 0).
-    #[arg(long, value_name = "DEG")]
-    contact_angle_uncertainty: Option<f64>,
     /// Exit with code 1 when a fault is found (any verdict but none).
     #[arg(long)]
     fail_on_fault: bool,
@@ -325,39 +275,32 @@ fn parse_band(s: &str) -> Result<BandChoice> {
 }
 
 fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
-    let geometry = a.geometry.geometry()?;
-    let time = match (&a.time_col, a.sample_rate) {
-        (Some(c), _) => TimeBase::Column(c.parse::<ColumnSpec>().expect("infallible")),
-        (None, Some(fs)) => TimeBase::SampleRate(fs),
-        (None, None) => TimeBase::Missing,
-    };
-    let ingest = IngestConfig {
-        time,
-        accel: a.accel_col.parse().expect("infallible"),
-        angle: a.angle_col.parse().expect("infallible"),
-        ..IngestConfig::default()
-    };
-    let calibration = AngleCalibration {
-        unit: a.angle_unit.unit(),
-        deg_per_volt: a.deg_per_volt,
-        offset_deg: a.angle_offset,
-    };
-    calibration.validate()?;
-    let mut cfg = DiagnoseConfig::new(geometry);
-    if let Some(b) = &a.band {
-        cfg.band = parse_band(b)?;
+    // The same layers as `batch`: flags < matching --config entries < the file's sidecar.
+    let rec = &a.recording;
+    rec.check()?;
+    let stdin = settings::is_stdin(&a.file);
+    if stdin && rec.config.as_deref().is_some_and(settings::is_stdin) {
+        bail!(
+            "--config -: standard input already holds the recording; give the mapping file's \
+             path"
+        );
     }
-    cfg.filter_order = a.filter_order;
-    cfg.matching.contact_angle_uncertainty_deg = match a.contact_angle_uncertainty {
-        Some(u) if u.is_finite() && (0.0..=45.0).contains(&u) => u,
-        Some(u) => bail!("--contact-angle-uncertainty {u}: expected 0 to 45 degrees"),
-        None if a.geometry.is_estimated() => 5.0,
-        None => 0.0,
-    };
-    cfg.histogram.bin_width_deg = a.bin_width;
-    cfg.histogram.validate()?;
-    cfg.histogram.statistic = a.statistic.statistic();
-    cfg.amplitude = a.amplitude.kind();
+    let cli = rec.layer()?;
+    let mapping = rec.mapping()?;
+    let (layers, sources) = settings::resolve(&cli, mapping.as_ref(), &a.file)?;
+    let settings = rec.run_settings(&layers)?;
+    if verbosity == Verbosity::Verbose {
+        eprintln!(
+            "angle-diag: {}: settings: {}{}",
+            a.file.display(),
+            sources.describe(),
+            if stdin {
+                " (standard input has no sidecar, and no --config entry applies to it)"
+            } else {
+                ""
+            }
+        );
+    }
     // Check the output paths before the work, so a typo does not cost a long run.
     for p in [&a.json, &a.png, &a.band_png].into_iter().flatten() {
         if p.as_os_str() != "-" {
@@ -365,11 +308,6 @@ fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
         }
     }
 
-    let settings = run::RunSettings {
-        ingest,
-        calibration,
-        config: cfg,
-    };
     let (d, t) = run::diagnose_file(&a.file, &settings, Progress::on_terminal(verbosity))?;
     let name = a.file.display().to_string();
     if verbosity == Verbosity::Verbose {

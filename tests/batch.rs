@@ -390,3 +390,239 @@ fn mapping_file_can_come_from_standard_input() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["fault"], "unidentified");
 }
+
+// `diagnose` resolves a recording's settings exactly as `batch` does: flags < matching
+// --config entries < the sidecar.
+
+/// Runs `angle-diag diagnose FILE ARGS --json -`; returns the exit code, the report without
+/// its `file` field (which names the path) and stderr.
+fn diagnose_json(file: &Path, args: &[&str]) -> (Option<i32>, serde_json::Value, String) {
+    let o = run(&[&["diagnose", s(file), "--json", "-"], args].concat());
+    let mut v: serde_json::Value = if o.status.success() {
+        serde_json::from_slice(&o.stdout).expect("stdout is JSON")
+    } else {
+        serde_json::Value::Null
+    };
+    if let Some(m) = v.as_object_mut() {
+        m.remove("file");
+    }
+    (o.status.code(), v, stderr(&o))
+}
+
+/// The potentiometer recording with its acceleration column renamed `vib`, in a fresh folder.
+fn pot_file_with_vib_column() -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(data("inner_race_pot_volts.csv")).unwrap();
+    let (header, rest) = text.split_once('\n').unwrap();
+    assert_eq!(header, "accel_y_m_s2,pot_v");
+    let file = dir.path().join("pot.csv");
+    std::fs::write(&file, format!("vib,pot_v\n{rest}")).unwrap();
+    (dir, file)
+}
+
+const POT_FLAGS: [&str; 12] = [
+    "--bearing",
+    "paper",
+    "--sample-rate",
+    "5000",
+    "--angle-col",
+    "pot_v",
+    "--angle-unit",
+    "volt",
+    "--deg-per-volt",
+    "36",
+    "--band",
+    "1000:2000",
+];
+
+#[test]
+fn diagnose_takes_columns_and_calibration_from_the_sidecar_over_the_flags() {
+    let (dir, file) = pot_file_with_vib_column();
+    // With the flags alone, the fleet's column name is not in this file.
+    let fleet = [
+        &POT_FLAGS[..],
+        &["--accel-col", "accel_y_m_s2", "--angle-offset=-100"],
+    ]
+    .concat();
+    let (code, _, e) = diagnose_json(&file, &fleet);
+    assert_eq!(code, Some(2), "{e}");
+    assert!(e.contains("accel_y_m_s2"), "{e}");
+    // Everything on the command line: the reference diagnosis.
+    let (code, want, e) = diagnose_json(
+        &file,
+        &[
+            &POT_FLAGS[..],
+            &["--accel-col", "vib", "--angle-offset=-170"],
+        ]
+        .concat(),
+    );
+    assert_eq!(code, Some(0), "{e}");
+    assert_eq!(want["fault"], "inner_race", "{}", want["explanation"]);
+    // The sidecar names the column and corrects the offset: it wins over both flags, and the
+    // report is the one the flags give.
+    std::fs::write(
+        dir.path().join("pot.csv.toml"),
+        "accel_col = \"vib\"\nangle_offset_deg = -170\n",
+    )
+    .unwrap();
+    let (code, got, e) = diagnose_json(&file, &[&fleet[..], &["--verbose"]].concat());
+    assert_eq!(code, Some(0), "{e}");
+    assert_eq!(got, want);
+    // The calibration is the sidecar's: the sine stroke spans ±150° around 0, not -80..220.
+    let r = got["angle_range_deg"].as_array().unwrap();
+    assert!((r[0].as_f64().unwrap() + 150.0).abs() < 2.0, "{r:?}");
+    assert!(
+        e.contains("settings: flags < sidecar") && e.contains("pot.csv.toml"),
+        "{e}"
+    );
+}
+
+#[test]
+fn diagnose_applies_the_matching_config_entries() {
+    let dir = folder_with(&["outer_race_short_stroke.csv"]);
+    let file = dir.path().join("outer_race_short_stroke.csv");
+    let map = dir.path().join("loggers.toml");
+    std::fs::write(
+        &map,
+        "[[recording]]\nglob = \"*.csv\"\ntime_col = \"time_s\"\naccel_col = \"accel_y_m_s2\"\n\
+         angle_col = \"wrong\"\n\n[[recording]]\nglob = \"*stroke*.csv\"\n\
+         angle_col = \"shaft_angle_deg\"\n\n[[recording]]\nglob = \"other*.csv\"\n\
+         accel_col = \"nowhere\"\n",
+    )
+    .unwrap();
+    let (code, want, e) = diagnose_json(
+        &file,
+        &[&["--bearing", "paper"][..], &COLUMNS, &BAND].concat(),
+    );
+    assert_eq!(code, Some(0), "{e}");
+    // One group of hits: a fault, whose type a stroke this short cannot isolate.
+    assert_eq!(want["fault"], "unidentified", "{}", want["explanation"]);
+    let (code, got, e) = diagnose_json(
+        &file,
+        &[
+            &["--bearing", "paper", "--config", s(&map), "--verbose"][..],
+            &BAND,
+        ]
+        .concat(),
+    );
+    assert_eq!(code, Some(0), "{e}");
+    assert_eq!(got, want);
+    // Both matching entries applied, in file order; the third does not match.
+    assert!(
+        e.contains("settings: flags < --config '*.csv' < --config '*stroke*.csv'\n"),
+        "{e}"
+    );
+    // Without the mapping file, the columns are missing, and the message says where to give
+    // them.
+    let (code, _, e) = diagnose_json(&file, &["--bearing", "paper"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        e.contains("no acceleration column: give --accel-col, or `accel_col` in a --config"),
+        "{e}"
+    );
+}
+
+#[test]
+fn diagnose_with_a_bad_sidecar_fails_with_file_line_and_key_and_writes_nothing() {
+    let dir = folder_with(&["outer_race_short_stroke.csv"]);
+    let file = dir.path().join("outer_race_short_stroke.csv");
+    let sidecar = dir.path().join("outer_race_short_stroke.toml");
+    std::fs::write(
+        &sidecar,
+        "accel_col = \"accel_y_m_s2\"\nangle_unit = \"degrees\"\n",
+    )
+    .unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let (json, png) = (out.path().join("r.json"), out.path().join("h.png"));
+    let o = run(&[
+        &[
+            "diagnose",
+            s(&file),
+            "--bearing",
+            "paper",
+            "--json",
+            s(&json),
+            "--png",
+            s(&png),
+        ][..],
+        &COLUMNS,
+        &BAND,
+    ]
+    .concat());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert_eq!(e.lines().count(), 1, "{e}");
+    assert!(
+        e.starts_with("angle-diag: error: ")
+            && e.contains(s(&sidecar))
+            && e.contains("line 2, key `angle_unit`")
+            && e.contains("`deg`, `rad`, `volt`"),
+        "{e}"
+    );
+    assert!(o.stdout.is_empty());
+    assert_eq!(files_in(out.path()), Vec::<String>::new());
+}
+
+#[test]
+fn diagnose_of_standard_input_ignores_sidecars_and_config_entries() {
+    use std::io::Write;
+    // In the working folder: a would-be sidecar of `-` that is not even valid, and a mapping
+    // entry matching every name with a wrong column. Neither may apply to standard input.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("-.toml"), "angle_unit = \"degrees\"\n").unwrap();
+    std::fs::write(dir.path().join("-.csv.toml"), "accel_col = \"nowhere\"\n").unwrap();
+    let map = dir.path().join("m.toml");
+    std::fs::write(
+        &map,
+        "[[recording]]\nglob = \"*\"\naccel_col = \"nowhere\"\n",
+    )
+    .unwrap();
+    let csv = std::fs::read(data("outer_race_short_stroke.csv")).unwrap();
+    let mut child = bin()
+        .current_dir(dir.path())
+        .args([
+            "diagnose",
+            "-",
+            "--bearing",
+            "paper",
+            "--json",
+            "-",
+            "--verbose",
+        ])
+        .args(["--config", "m.toml"])
+        .args(COLUMNS)
+        .args(BAND)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(&csv).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    v.as_object_mut().unwrap().remove("file");
+    let file = data("outer_race_short_stroke.csv");
+    let (_, want, _) = diagnose_json(
+        &file,
+        &[&["--bearing", "paper"][..], &COLUMNS, &BAND].concat(),
+    );
+    assert_eq!(v, want, "standard input gets the flags' diagnosis");
+    assert!(
+        e.contains("-: settings: flags (standard input has no sidecar"),
+        "{e}"
+    );
+    // The recording and the mapping file cannot both come from standard input.
+    let o = run(&[
+        &["diagnose", "-", "--bearing", "paper", "--config", "-"][..],
+        &COLUMNS,
+    ]
+    .concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--config -: standard input already holds"),
+        "{}",
+        stderr(&o)
+    );
+}

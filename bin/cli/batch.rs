@@ -23,18 +23,14 @@ use std::time::Instant;
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
 
-use angle_diag::amplitude::AmplitudeKind;
-use angle_diag::diagnose::{DiagnoseConfig, Diagnosis};
-use angle_diag::histogram::BandStatistic;
-use angle_diag::ingest::{ColumnSpec, IngestConfig};
+use angle_diag::diagnose::Diagnosis;
 use angle_diag::matching::Verdict;
 use angle_diag::report;
 
 use crate::cliio::{self, AtomicFile};
 use crate::progress::{self, Progress, Unit, Verbosity};
-use crate::run::{diagnose_file, read_text, RunSettings};
-use crate::settings::{self, BearingSetting, Mapping, Settings, Sources, TimeSetting};
-use crate::{AmplitudeArg, GeometryArgs, StatisticArg, UnitArg};
+use crate::run::diagnose_file;
+use crate::settings::{self, Mapping, RecordingArgs, Settings, Sources};
 
 /// Exit code: one or more recordings could not be diagnosed.
 pub const EXIT_SOME_FAILED: u8 = 3;
@@ -50,7 +46,7 @@ Examples:
 
 Settings of each recording, later layers winning key by key: the flags below, then the
 [[recording]] entries of --config whose glob matches the file, then the sidecar rec.csv.toml
-or rec.toml beside rec.csv. The README (\"Batch settings\") documents the keys.
+or rec.toml beside rec.csv. The README (\"Recording settings\") documents the keys.
 
 Exit codes: 0 all recordings diagnosed; 1 with --fail-on-fault, all diagnosed and a fault
 found; 3 one or more recordings failed (each is reported on stderr and skipped); 2 bad
@@ -63,47 +59,7 @@ pub struct BatchArgs {
     #[arg(required = true, value_name = "DIR|GLOB|FILE")]
     inputs: Vec<String>,
     #[command(flatten)]
-    geometry: GeometryArgs,
-    /// Time column (name or 0-based index), in seconds.
-    #[arg(long, value_name = "NAME|INDEX", conflicts_with = "sample_rate")]
-    time_col: Option<String>,
-    /// Sample rate in Hz, for files without a time column.
-    #[arg(long, value_name = "HZ")]
-    sample_rate: Option<f64>,
-    /// Acceleration column (name or 0-based index).
-    #[arg(long, value_name = "NAME|INDEX")]
-    accel_col: Option<String>,
-    /// Shaft-angle column (name or 0-based index).
-    #[arg(long, value_name = "NAME|INDEX")]
-    angle_col: Option<String>,
-    /// Unit of the angle column [default: deg].
-    #[arg(long, value_enum)]
-    angle_unit: Option<UnitArg>,
-    /// Potentiometer gain, degrees per volt (with --angle-unit volt).
-    #[arg(long, value_name = "K", allow_negative_numbers = true)]
-    deg_per_volt: Option<f64>,
-    /// Offset added to the angle after conversion, degrees [default: 0].
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
-    angle_offset: Option<f64>,
-    /// Band-pass band in Hz, e.g. 800:5000 [default: chosen per recording].
-    #[arg(long, value_name = "LO:HI")]
-    band: Option<String>,
-    /// Butterworth order of the band-pass.
-    #[arg(long, default_value_t = 4)]
-    filter_order: usize,
-    /// Width of the angle bands, degrees (0.1–10).
-    #[arg(long, value_name = "DEG", default_value_t = 1.0)]
-    bin_width: f64,
-    /// Amplitude measure.
-    #[arg(long, value_enum, default_value = "envelope")]
-    amplitude: AmplitudeArg,
-    /// Band statistic.
-    #[arg(long, value_enum, default_value = "pass-peak")]
-    statistic: StatisticArg,
-    /// Mapping file (TOML) of per-recording settings, matched by glob (`-` reads standard
-    /// input).
-    #[arg(long, value_name = "FILE.toml")]
-    config: Option<PathBuf>,
+    recording: RecordingArgs,
     /// Write the JSON lines (one per recording) to PATH instead of standard output.
     #[arg(long, value_name = "PATH")]
     jsonl: Option<PathBuf>,
@@ -116,86 +72,6 @@ pub struct BatchArgs {
     /// Exit with code 1 when a fault is found in any recording (and none failed).
     #[arg(long)]
     fail_on_fault: bool,
-}
-
-/// Settings common to every recording (flags only).
-#[derive(Debug, Clone)]
-struct Common {
-    filter_order: usize,
-    bin_width_deg: f64,
-    amplitude: AmplitudeKind,
-    statistic: BandStatistic,
-}
-
-/// The flags, as the lowest layer of settings.
-fn cli_layer(a: &BatchArgs) -> Result<Settings> {
-    let bearing = if a.geometry.is_given() {
-        Some(match &a.geometry.bearing {
-            Some(name) => {
-                angle_diag::catalogue::lookup(name)?;
-                BearingSetting::Catalogue(name.clone())
-            }
-            None => BearingSetting::Geometry(a.geometry.geometry()?),
-        })
-    } else {
-        None
-    };
-    let column = |s: &Option<String>| {
-        s.as_deref()
-            .map(|c| c.parse::<ColumnSpec>().expect("infallible"))
-    };
-    let time = match (&a.time_col, a.sample_rate) {
-        (Some(c), _) => Some(TimeSetting::Column(c.parse().expect("infallible"))),
-        (None, Some(fs)) => Some(TimeSetting::SampleRate(fs)),
-        (None, None) => None,
-    };
-    Ok(Settings {
-        time,
-        accel_col: column(&a.accel_col),
-        angle_col: column(&a.angle_col),
-        angle_unit: a.angle_unit.map(UnitArg::unit),
-        deg_per_volt: a.deg_per_volt,
-        angle_offset_deg: a.angle_offset,
-        bearing,
-        band: a.band.as_deref().map(crate::parse_band).transpose()?,
-    })
-}
-
-/// A recording's layers, resolved into what [`diagnose_file`] takes.
-fn run_settings(s: &Settings, common: &Common) -> Result<RunSettings> {
-    let missing = |what: &str, flag: &str, key: &str| {
-        anyhow!("no {what}: give {flag}, or `{key}` in a --config entry or the sidecar")
-    };
-    let geometry = s
-        .bearing
-        .as_ref()
-        .ok_or_else(|| missing("bearing", "--bearing NAME (or its dimensions)", "bearing"))?
-        .geometry()?;
-    let ingest = IngestConfig {
-        time: s.time_base(),
-        accel: s
-            .accel_col
-            .clone()
-            .ok_or_else(|| missing("acceleration column", "--accel-col", "accel_col"))?,
-        angle: s
-            .angle_col
-            .clone()
-            .ok_or_else(|| missing("shaft-angle column", "--angle-col", "angle_col"))?,
-        ..IngestConfig::default()
-    };
-    let mut config = DiagnoseConfig::new(geometry);
-    if let Some(b) = s.band {
-        config.band = b;
-    }
-    config.filter_order = common.filter_order;
-    config.histogram.bin_width_deg = common.bin_width_deg;
-    config.histogram.statistic = common.statistic;
-    config.amplitude = common.amplitude;
-    Ok(RunSettings {
-        ingest,
-        calibration: s.calibration()?,
-        config,
-    })
 }
 
 /// True when `s` looks like a glob pattern rather than a path.
@@ -326,11 +202,16 @@ fn one_line(file: &Path, e: &anyhow::Error) -> String {
     msg.replace('\n', " ")
 }
 
-fn run_one(file: &Path, cli: &Settings, mapping: Option<&Mapping>, common: &Common) -> Outcome {
+fn run_one(
+    file: &Path,
+    cli: &Settings,
+    mapping: Option<&Mapping>,
+    args: &RecordingArgs,
+) -> Outcome {
     let started = Instant::now();
     let result = (|| -> Result<Done> {
         let (layers, sources) = settings::resolve(cli, mapping, file)?;
-        let s = run_settings(&layers, common)?;
+        let s = args.run_settings(&layers)?;
         let (d, _) = diagnose_file(file, &s, Progress::Hidden)?;
         let name = file.display().to_string();
         let json = serde_json::to_string(&report::json_report(&d, Some(&name)))?;
@@ -365,33 +246,11 @@ impl Sink {
 
 /// Runs `angle-diag batch`; returns the exit code.
 pub fn run(a: &BatchArgs, verbosity: Verbosity) -> Result<u8> {
-    let common = Common {
-        filter_order: a.filter_order,
-        bin_width_deg: a.bin_width,
-        amplitude: a.amplitude.kind(),
-        statistic: a.statistic.statistic(),
-    };
     // Settings that hold for every file are checked once, before any work.
-    angle_diag::histogram::HistogramConfig {
-        bin_width_deg: a.bin_width,
-        ..Default::default()
-    }
-    .validate()?;
-    if !(1..=10).contains(&a.filter_order) {
-        bail!("--filter-order {}: expected 1 to 10", a.filter_order);
-    }
-    let cli = cli_layer(a)?;
-    let mapping = match &a.config {
-        Some(p) => {
-            let shown = if p.as_os_str() == "-" {
-                Path::new("standard input")
-            } else {
-                p
-            };
-            Some(Mapping::parse(shown, &read_text(p, "mapping file")?)?)
-        }
-        None => None,
-    };
+    let rec = &a.recording;
+    rec.check()?;
+    let cli = rec.layer()?;
+    let mapping = rec.mapping()?;
     for p in [&a.jsonl, &a.summary].into_iter().flatten() {
         cliio::check_writable(p)?;
     }
@@ -429,17 +288,14 @@ pub fn run(a: &BatchArgs, verbosity: Verbosity) -> Result<u8> {
     let written: Result<()> = std::thread::scope(|scope| {
         for _ in 0..jobs {
             let tx = tx.clone();
-            let (files, cli, mapping, common) = (&files, &cli, mapping.as_ref(), &common);
+            let (files, cli, mapping) = (&files, &cli, mapping.as_ref());
             let (next, stop) = (&next, &stop);
             scope.spawn(move || loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 if i >= files.len() || stop.load(Ordering::Relaxed) {
                     break;
                 }
-                if tx
-                    .send((i, run_one(&files[i], cli, mapping, common)))
-                    .is_err()
-                {
+                if tx.send((i, run_one(&files[i], cli, mapping, rec))).is_err() {
                     break;
                 }
             });
@@ -463,23 +319,13 @@ pub fn run(a: &BatchArgs, verbosity: Verbosity) -> Result<u8> {
                             faults += 1;
                         }
                         if verbosity == Verbosity::Verbose {
-                            let mut from = vec!["flags".to_string()];
-                            from.extend(
-                                done.sources
-                                    .mapping_globs
-                                    .iter()
-                                    .map(|g| format!("--config '{g}'")),
-                            );
-                            if let Some(s) = &done.sources.sidecar {
-                                from.push(format!("sidecar {}", s.display()));
-                            }
                             bar.suspend(|| {
                                 eprintln!(
                                     "angle-diag: {}: {} in {:.2} s (settings: {})",
                                     out.file.display(),
                                     done.verdict,
                                     done.seconds,
-                                    from.join(" < ")
+                                    done.sources.describe()
                                 )
                             });
                         }
