@@ -865,6 +865,55 @@ mod tests {
         assert!(e.contains("unknown field `accel_col`"), "{e}");
     }
 
+    /// The shared flags as clap parses them from `args`.
+    fn flags(args: &[&str]) -> RecordingArgs {
+        #[derive(clap::Parser)]
+        struct T {
+            #[command(flatten)]
+            r: RecordingArgs,
+        }
+        let all = [&["angle-diag"][..], args].concat();
+        <T as clap::Parser>::try_parse_from(all).unwrap().r
+    }
+
+    #[test]
+    fn defaults_are_applied_after_the_layers() {
+        let a = flags(&["--accel-col", "a", "--angle-col", "g"]);
+        let cli = a.layer().unwrap();
+        // No default hides in the flag layer: a sidecar's value is not overridden by one.
+        assert_eq!(cli.angle_unit, None);
+        assert_eq!(cli.angle_offset_deg, None);
+        assert_eq!(cli.band, None);
+        let side = parse_sidecar(
+            Path::new("rec.toml"),
+            "bearing = \"6200\"\nangle_unit = \"rad\"\n",
+        )
+        .unwrap();
+        let mut s = cli.clone();
+        s.overlay(&side);
+        let r = a.run_settings(&s).unwrap();
+        assert_eq!(r.calibration.unit, AngleUnit::Radians);
+        assert_eq!(r.calibration.offset_deg, 0.0);
+        assert_eq!(r.config.band, BandChoice::Auto);
+        assert_eq!(r.config.filter_order, 4);
+        assert_eq!(r.config.histogram.bin_width_deg, 1.0);
+        // The contact-angle uncertainty follows the bearing the sidecar chose: 6200's
+        // geometry is estimated, so 5°; a published one gets 0; the flag wins over both.
+        let est = catalogue::lookup("6200").unwrap();
+        assert!(!est.provenance.is_published());
+        assert_eq!(r.config.matching.contact_angle_uncertainty_deg, 5.0);
+        s.bearing = Some(BearingSetting::Catalogue("paper".into()));
+        let r = a.run_settings(&s).unwrap();
+        assert_eq!(r.config.matching.contact_angle_uncertainty_deg, 0.0);
+        let a = flags(&["--contact-angle-uncertainty", "2"]);
+        let r = a.run_settings(&s).unwrap();
+        assert_eq!(r.config.matching.contact_angle_uncertainty_deg, 2.0);
+        assert!(flags(&["--contact-angle-uncertainty", "50"])
+            .check()
+            .is_err());
+        assert!(flags(&["--filter-order", "11"]).check().is_err());
+    }
+
     #[test]
     fn precedence_is_flags_then_mapping_then_sidecar() {
         let dir = tempfile::tempdir().unwrap();
