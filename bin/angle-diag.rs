@@ -289,6 +289,14 @@ fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
     let mapping = rec.mapping()?;
     let (layers, sources) = settings::resolve(&cli, mapping.as_ref(), &a.file)?;
     let settings = rec.run_settings(&layers)?;
+    // clap refuses --band with --band-png; a band from a lower layer is caught here.
+    if a.band_png.is_some() && matches!(settings.config.band, BandChoice::Fixed { .. }) {
+        bail!(
+            "--band-png: the band is fixed (settings: {}), so there is no band search to \
+             draw; drop --band-png, or set `band_hz = \"auto\"` where the band is given",
+            sources.describe()
+        );
+    }
     if verbosity == Verbosity::Verbose {
         eprintln!(
             "angle-diag: {}: settings: {}{}",

@@ -561,6 +561,29 @@ fn diagnose_with_a_bad_sidecar_fails_with_file_line_and_key_and_writes_nothing()
     );
     assert!(o.stdout.is_empty());
     assert_eq!(files_in(out.path()), Vec::<String>::new());
+    // A band fixed by the sidecar leaves no band search for --band-png to draw: refused
+    // before the work, as clap refuses --band with --band-png.
+    std::fs::write(&sidecar, "band_hz = [1000, 2000]\n").unwrap();
+    let band_png = out.path().join("band.png");
+    let o = run(&[
+        &[
+            "diagnose",
+            s(&file),
+            "--bearing",
+            "paper",
+            "--band-png",
+            s(&band_png),
+        ][..],
+        &COLUMNS,
+    ]
+    .concat());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--band-png: the band is fixed (settings: flags < sidecar"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(files_in(out.path()), Vec::<String>::new());
 }
 
 #[test]
