@@ -73,6 +73,10 @@ use angle_diag::{FaultKind, Recording};
 
 /// `--direction-z`: overrides [`angle_diag::peaks::PeakConfig::direction_consistency_z`].
 static DIRECTION_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+/// `--trim-z`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_z`] (`-inf`: off).
+static TRIM_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+/// `--band LO:HI`: a fixed band instead of the automatic choice (to study the band search).
+static BAND: std::sync::OnceLock<[f64; 2]> = std::sync::OnceLock::new();
 
 /// `--consistency`: overrides the cross-pass consistency mode.
 static CONSISTENCY: std::sync::OnceLock<ConsistencyMode> = std::sync::OnceLock::new();
@@ -87,6 +91,12 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     cfg.histogram.statistic = statistic;
     if let Some(&z) = DIRECTION_Z.get() {
         cfg.peaks.direction_consistency_z = z;
+    }
+    if let Some(&z) = TRIM_Z.get() {
+        cfg.peaks.strongest_pass_out_z = z;
+    }
+    if let Some(&[lo_hz, hi_hz]) = BAND.get() {
+        cfg.band = angle_diag::diagnose::BandChoice::Fixed { lo_hz, hi_hz };
     }
     if let Some(&m) = CONSISTENCY.get() {
         cfg.peaks.pass_consistency.mode = m;
@@ -545,9 +555,24 @@ fn run_case(
     };
     let t = truth(&out, case.cfg.fault);
     let csv = write_csv(&out, &case);
+    let mut evidence = String::new();
     let mut verdict = read_back(&csv).and_then(|rec| {
         diagnose(&rec, &diagnose_config(&case, statistic))
-            .map(|d| d.verdict)
+            .map(|d| {
+                let scores: Vec<String> = d
+                    .matching
+                    .scores
+                    .iter()
+                    .map(|s| format!("{}={:.2}", s.fault.as_str(), s.score))
+                    .collect();
+                evidence = format!(
+                    " groups {} companions {} scores {}",
+                    d.peaks.groups.len(),
+                    d.companions.len(),
+                    scores.join(",")
+                );
+                d.verdict
+            })
             .map_err(|e| e.to_string())
     });
     if let Some(dir) = write_dir {
@@ -571,7 +596,7 @@ fn run_case(
         }
     );
     let line = format!(
-        "seed {seed:>7} {:<9} {:<8} snr {:>5.2} (full load {:>6.1}) res {:>5.0} Hz fs {:>5.0} slip {:.3}{extras} truth {:<12} verdict {:?}",
+        "seed {seed:>7} {:<9} {:<8} snr {:>5.2} (full load {:>6.1}) res {:>5.0} Hz fs {:>5.0} slip {:.3}{extras} truth {:<12} verdict {:?}{evidence}",
         case.motion,
         case.bearing,
         drawn_snr,
@@ -731,6 +756,15 @@ fn main() {
     if let Some(z) = get("--direction-z").and_then(|s| s.parse::<f64>().ok()) {
         let _ = DIRECTION_Z.set(z);
     }
+    if let Some(z) = get("--trim-z").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = TRIM_Z.set(z);
+    }
+    if let Some(b) = get("--band") {
+        let parts: Vec<f64> = b.split(':').filter_map(|x| x.parse().ok()).collect();
+        if let [lo, hi] = parts[..] {
+            let _ = BAND.set([lo, hi]);
+        }
+    }
     if let Some(p) = get("--consistency-pi").and_then(|s| s.parse::<f64>().ok()) {
         let _ = CONSISTENCY_PI.set(p);
     }
@@ -771,6 +805,14 @@ fn main() {
             println!(
                 "  t {:8.3} angle {:8.2} {:?} {:?} amp {:.2}",
                 h.time_s, h.shaft_angle_deg, h.race, h.edge, h.amplitude
+            );
+        }
+        let fs = case.cfg.sample_rate_hz;
+        for sp in out.spurious.iter().take(40) {
+            let i = ((sp.time_s * fs) as usize).min(out.recording.len().saturating_sub(1));
+            println!(
+                "  spurious t {:8.3} angle {:8.2} amp {:.2}",
+                sp.time_s, out.recording.shaft_angle_deg[i], sp.amplitude
             );
         }
         let csv = write_csv(&out, &case);

@@ -44,8 +44,12 @@
 //! Kurtosis alone is fooled by a single spurious impulse, and it does not know what the
 //! diagnosis needs (hits that recur at the same shaft angle). So the
 //! [`BandSearchConfig::rescored`] best candidates by that ranking (distinct bands: a candidate
-//! overlapping an already picked one by an intersection-over-union above 0.7 is skipped), plus
-//! the documented wide default band of [`crate::diagnose`] as a safety net, are run through the
+//! overlapping an already picked one by an intersection-over-union above 0.7 is skipped), then,
+//! for each of four log-spaced regions of [`BandSearchConfig::min_low_hz`, 0.45 f_s] that no
+//! pick has its (geometric) centre in, that region's best candidate, plus the documented wide
+//! default band of [`crate::diagnose`] as a safety net, and bands of 20, 35 and 50 % of their
+//! centre around the two strongest peaks of a fine spectral kurtosis (512-sample STFT; the
+//! grid's fixed edges often cut a narrow resonance in two), are run through the
 //! actual pipeline stages: zero-phase Butterworth band-pass, amplitude, angle histogram,
 //! [`peaks::find`]. Each gets an *evidence* score in units of the significance threshold
 //! z_thr of its own histogram:
@@ -122,6 +126,12 @@ const MAX_OVERLAP: f64 = 0.7;
 const GROUP_CAP: f64 = 3.0;
 /// Groups counted in the evidence.
 const GROUPS_COUNTED: usize = 3;
+/// Log-spaced frequency regions that each get at least one re-scored candidate.
+const SPECTRAL_REGIONS: usize = 4;
+/// STFT window of the fine spectral kurtosis whose peaks centre extra candidates, samples.
+const CENTRED_WINDOW: usize = 512;
+/// Widths of the centred candidates, as fractions of their centre frequency.
+const CENTRED_WIDTHS: [f64; 3] = [0.2, 0.35, 0.5];
 
 /// Settings of the band search.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -211,6 +221,8 @@ pub enum CandidateKind {
     Grid,
     /// The wide default band of [`crate::diagnose`], re-scored as a safety net.
     WideDefault,
+    /// A band centred on a peak of the fine spectral kurtosis (a resonance the grid cuts).
+    Centred,
 }
 
 /// One candidate band.
@@ -557,6 +569,75 @@ pub fn select_band(
             picked.push(i);
         }
     }
+    // Region by region, the best candidate whose centre lies in a region no pick covers yet:
+    // a low structural mode or a hum harmonic can hold the top kurtosis ranks while the
+    // resonance the hits excite ranks lower, so every part of the spectrum gets a re-score.
+    let regions = spectral_regions(cfg.min_low_hz, MAX_HIGH_FRACTION * sample_rate_hz);
+    let region_of = |c: &BandCandidate| {
+        let centre = (c.lo_hz * c.hi_hz).sqrt();
+        regions.iter().position(|r| centre >= r[0] && centre < r[1])
+    };
+    for r in 0..regions.len() {
+        if picked.iter().any(|&j| region_of(&candidates[j]) == Some(r)) {
+            continue;
+        }
+        let best = (0..candidates.len())
+            .filter(|&i| region_of(&candidates[i]) == Some(r))
+            .filter(|&i| {
+                picked
+                    .iter()
+                    .all(|&j| overlap(&candidates[i], &candidates[j]) <= MAX_OVERLAP)
+            })
+            .max_by(|&a, &b| {
+                candidates[a]
+                    .kurtosis_z
+                    .total_cmp(&candidates[b].kurtosis_z)
+            });
+        if let Some(i) = best {
+            picked.push(i);
+        }
+    }
+    // Bands centred on the strongest peaks of a fine spectral kurtosis: the dyadic grid puts
+    // its edges at fixed frequencies, so a narrow resonance often straddles two cells and
+    // neither holds most of its energy.
+    let hi_limit = MAX_HIGH_FRACTION * sample_rate_hz;
+    for (centre, _) in kurtosis_peaks(accel, sample_rate_hz, cfg.min_low_hz, hi_limit) {
+        for rel in CENTRED_WIDTHS {
+            let half = 0.5 * rel * centre;
+            let (lo, hi) = (
+                (centre - half).max(cfg.min_low_hz),
+                (centre + half).min(hi_limit),
+            );
+            if hi - lo < min_width_hz.max(0.5 * rel * centre) {
+                // Too narrow for the shaft speed (see the module docs), or clipped.
+                continue;
+            }
+            let sk = band_kurtosis(
+                &spectral_kurtosis(accel, CENTRED_WINDOW),
+                sample_rate_hz / CENTRED_WINDOW as f64,
+                [lo, hi],
+            )
+            .unwrap_or((0.0, 1));
+            let c = BandCandidate {
+                lo_hz: lo,
+                hi_hz: hi,
+                level: (nyquist / (hi - lo)).log2().max(0.0),
+                kurtosis: sk.0,
+                kurtosis_z: sk.0 * standard_error_scale(accel.len(), CENTRED_WINDOW, sk.1),
+                evidence: None,
+                kind: CandidateKind::Centred,
+            };
+            // They refine the grid, so only other centred bands can make one redundant.
+            if picked
+                .iter()
+                .filter(|&&j| candidates[j].kind == CandidateKind::Centred)
+                .all(|&j| overlap(&c, &candidates[j]) <= MAX_OVERLAP)
+            {
+                candidates.push(c);
+                picked.push(candidates.len() - 1);
+            }
+        }
+    }
     let (wide, _) = resolve_band(BandChoice::Default, sample_rate_hz)?;
     // The screen's estimate for the wide band, from the coarsest STFT.
     let wide_kurtosis = band_kurtosis(
@@ -617,6 +698,47 @@ pub fn select_band(
         nyquist_hz: nyquist,
         min_width_hz,
     })
+}
+
+/// The two strongest peaks `(frequency, kurtosis)` of the spectral kurtosis at
+/// [`CENTRED_WINDOW`] samples, smoothed over three bins, between `lo_hz` and `hi_hz`; the second
+/// at least 25 % away from the first. Only positive (impulsive) peaks count.
+fn kurtosis_peaks(x: &[f64], sample_rate_hz: f64, lo_hz: f64, hi_hz: f64) -> Vec<(f64, f64)> {
+    let sk = spectral_kurtosis(x, CENTRED_WINDOW);
+    if x.len() < 4 * CENTRED_WINDOW || sk.len() < 3 {
+        return Vec::new();
+    }
+    let bin_hz = sample_rate_hz / CENTRED_WINDOW as f64;
+    let smooth: Vec<(f64, f64)> = (1..sk.len() - 1)
+        .map(|k| (k as f64 * bin_hz, (sk[k - 1] + sk[k] + sk[k + 1]) / 3.0))
+        .filter(|&(f, v)| f >= lo_hz && f <= hi_hz && v > 0.0)
+        .collect();
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    if let Some(&first) = smooth.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
+        out.push(first);
+        if let Some(&second) = smooth
+            .iter()
+            .filter(|(f, _)| (f / first.0).ln().abs() > 1.25f64.ln())
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            out.push(second);
+        }
+    }
+    out
+}
+
+/// [`SPECTRAL_REGIONS`] log-spaced frequency regions `[lo, hi)` between `lo_hz` and `hi_hz`.
+fn spectral_regions(lo_hz: f64, hi_hz: f64) -> Vec<[f64; 2]> {
+    if !(lo_hz > 0.0 && hi_hz > lo_hz) {
+        return Vec::new();
+    }
+    let step = (hi_hz / lo_hz).powf(1.0 / SPECTRAL_REGIONS as f64);
+    (0..SPECTRAL_REGIONS)
+        .map(|k| {
+            let a = lo_hz * step.powi(k as i32);
+            [a, a * step]
+        })
+        .collect()
 }
 
 /// Median |speed| of the moving samples, °/s (0 when none moves).
@@ -810,6 +932,33 @@ mod tests {
     }
 
     #[test]
+    fn a_resonance_on_a_grid_edge_gets_a_centred_band() {
+        // At 25.6 kHz the level-3 cells have edges at multiples of 1600 Hz: a resonance at
+        // 3200 Hz is cut in two by the grid. The fine kurtosis finds it and a centred band
+        // around it is re-scored.
+        let out = synth::generate(&faulty(3200.0, 4.0, Some(FaultKind::OuterRace), 7)).unwrap();
+        let sel = rescore_on(&out);
+        let centred: Vec<&BandCandidate> = sel
+            .rescored
+            .iter()
+            .map(|&i| &sel.candidates[i])
+            .filter(|c| c.kind == CandidateKind::Centred)
+            .collect();
+        assert!(
+            centred
+                .iter()
+                .any(|c| c.lo_hz < 3000.0 && c.hi_hz > 3400.0 && c.evidence.is_some()),
+            "{centred:?}"
+        );
+        // The chosen band holds the resonance.
+        assert!(
+            sel.chosen[0] < 3200.0 && sel.chosen[1] > 3200.0,
+            "{:?}",
+            sel.chosen
+        );
+    }
+
+    #[test]
     fn white_noise_gives_a_low_score() {
         // Healthy bearing: noise only. No re-scored band shows a group.
         for seed in [3, 4] {
@@ -822,7 +971,15 @@ mod tests {
                 .map(|c| c.kurtosis)
                 .fold(f64::MIN, f64::max);
             assert!(grid_max < 0.3, "{grid_max}");
-            assert_eq!(sel.rescored.len(), BandSearchConfig::default().rescored + 1);
+            // The kurtosis ranking's picks and the wide band, plus at most one per spectral
+            // region and the centred bands.
+            let base = BandSearchConfig::default().rescored + 1;
+            let most = base + SPECTRAL_REGIONS + 2 * CENTRED_WIDTHS.len();
+            assert!(
+                (base..=most).contains(&sel.rescored.len()),
+                "{}",
+                sel.rescored.len()
+            );
             assert!((sel.false_alarm_probability - 0.01 / sel.rescored.len() as f64).abs() < 1e-15);
         }
     }

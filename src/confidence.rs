@@ -32,8 +32,8 @@
 //!
 //! # The verdict
 //! - a fault type: `C = G · (1 + S) / 2`, with `G` the mean confidence of the groups on the
-//!   winning comb ([`crate::matching::CombEvidence`]) and `S = 1 − runner-up / best` the
-//!   separation of the scores (0.5 at the decisive ratio of 2, 1 when nothing else scores);
+//!   winning comb ([`crate::matching::CombEvidence`]) and `S = 1 − e^(runner-up − best)` the
+//!   separation of the scores, which are log likelihood ratios (2/3 at the decisive margin of ln 3, 1 when nothing else scores);
 //! - `unidentified`: the confidence that a fault is present, the largest group confidence;
 //! - `none`: the confidence that nothing rises, `L(1 − z_max / z_thr)` with `z_max` the
 //!   largest z of any tested band (0.5 when the largest band touches the threshold).
@@ -222,8 +222,9 @@ pub fn verdict(
                 .filter(|s| s.fault != fault)
                 .map(|s| s.score)
                 .fold(0.0, f64::max);
+            // Scores are log likelihood ratios: the best comb is e^(best − runner) times likelier.
             let separation = if best > 0.0 {
-                (1.0 - runner / best).clamp(0.0, 1.0)
+                (1.0 - (runner - best).exp()).clamp(0.0, 1.0)
             } else {
                 0.0
             };
@@ -324,6 +325,7 @@ mod tests {
         // survive so that its confidence can be compared.
         let no_direction_check = PeakConfig {
             direction_consistency_z: f64::NEG_INFINITY,
+            strongest_pass_out_z: f64::NEG_INFINITY,
             ..PeakConfig::default()
         };
         let p = find(&h, &no_direction_check);
@@ -370,9 +372,12 @@ mod tests {
         let m = match_groups(&ext, &angles, &[], &MatchConfig::default());
         assert_eq!(m.verdict, Verdict::OuterRace);
         let v = verdict(&m, &p, &c, &ConfidenceConfig::default());
-        // Nothing else scores: separation 1, so the verdict carries its groups' confidence.
+        // Nothing else scores: separation 1 − e^(−best), and the verdict carries its groups'
+        // confidence scaled by (1 + separation) / 2.
         let mean = c.iter().map(|g| g.confidence).sum::<f64>() / c.len() as f64;
-        assert!((v - mean).abs() < 1e-9 && v > 0.8, "{v} {mean}");
+        let best = m.score_of(crate::bearing::FaultKind::OuterRace);
+        let want = mean * (2.0 - (-best).exp()) / 2.0;
+        assert!((v - want).abs() < 1e-9 && v > 0.75, "{v} {want}");
 
         // Pure noise: verdict none, with a confidence above one half on most seeds.
         let quiet = two_pass_hist(&[], 8);

@@ -24,6 +24,16 @@
 //! squared Gaussian envelope (exponential samples) follows a Gumbel law exactly, which
 //! [`crate::peaks`] models. [`BandStatistic::Rms`] is the root mean square.
 //!
+//! # The strongest passes left out
+//! For the pass-peak statistic the histogram also keeps, per band, the shares of the two
+//! passes whose own means of squared maxima are the largest, and reports the band value
+//! without the strongest one (two or three passes) or two (four or more passes;
+//! [`AngleHistogram::trimmed`], [`trimmed_passes`]). This is a leave-one-out (jackknife-style) check of
+//! recurrence that keeps weak hits, unlike counting per-pass exceedances
+//! ([`crate::consistency`]): a weak hit that recurs on every pass keeps the trimmed value
+//! above the floor although no single pass clears a noise threshold, while an impulse that
+//! struck during one pass only is removed whole.
+//!
 //! Conventions:
 //! - Band `k` covers `[origin_deg + k·w, origin_deg + (k+1)·w)`; its centre is reported.
 //! - `normalised` divides the means by the largest mean over bands with coverage, as in the
@@ -134,6 +144,15 @@ pub struct AngleHistogram {
     /// The values the significance test uses, normalised to the largest band: `normalised`
     /// for the mean and RMS statistics, the mean of squared chunk maxima for the pass peak.
     pub test: Vec<f64>,
+    /// `test` with the strongest passes left out (pass-peak statistic only; empty otherwise):
+    /// per band, the mean of the squared chunk maxima of every pass but the
+    /// [`trimmed_passes`] whose own means are the largest, in the units of `test`. 0 where
+    /// fewer than two passes cover the band.
+    /// A hit that recurs on every pass barely moves; a one-off impulse vanishes (see the
+    /// module docs and [`crate::peaks`]).
+    pub trimmed: Vec<f64>,
+    /// Number of terms behind `trimmed` (0 where the band has fewer than two passes).
+    pub trimmed_terms: Vec<f64>,
 }
 
 impl AngleHistogram {
@@ -330,6 +349,8 @@ pub struct HistogramAccumulator {
     weights: [Vec<f64>; 2],
     counts: [Vec<u64>; 2],
     pass_cover: Vec<u32>,
+    /// Per slot: the strongest pass's share of `sums` and `weights`, and the current one's.
+    strongest: Vec<PassShare>,
     /// Per slot: 1 + the last pass that touched the band (0: none).
     last_pass: Vec<u64>,
     /// Per slot: index into `open` of the band's open segment, or `u32::MAX`.
@@ -367,6 +388,7 @@ impl HistogramAccumulator {
             weights: [Vec::new(), Vec::new()],
             counts: [Vec::new(), Vec::new()],
             pass_cover: Vec::new(),
+            strongest: Vec::new(),
             last_pass: Vec::new(),
             open_slot: Vec::new(),
             open: Vec::new(),
@@ -399,6 +421,7 @@ impl HistogramAccumulator {
                 front(&mut self.counts[r], extra, 0);
             }
             front(&mut self.pass_cover, extra, 0);
+            front(&mut self.strongest, extra, PassShare::default());
             front(&mut self.last_pass, extra, 0);
             front(&mut self.open_slot, extra, u32::MAX);
             self.base -= extra as i64;
@@ -412,6 +435,7 @@ impl HistogramAccumulator {
                 self.counts[r].resize(new_len, 0);
             }
             self.pass_cover.resize(new_len, 0);
+            self.strongest.resize(new_len, PassShare::default());
             self.last_pass.resize(new_len, 0);
             self.open_slot.resize(new_len, u32::MAX);
         }
@@ -506,11 +530,12 @@ impl HistogramAccumulator {
         let chunks = ((n as f64 / self.chunk_len).round() as u64).max(1);
         let mut current = 0u64;
         let mut max = f64::NEG_INFINITY;
+        let (mut sum, mut weight) = (0.0, 0.0);
         for (j, &x) in seg.amplitude.iter().enumerate() {
             let c = (j as u64 * chunks / n).min(chunks - 1);
             if c != current {
-                self.sums[seg.row][k] += max * max;
-                self.weights[seg.row][k] += 1.0;
+                sum += max * max;
+                weight += 1.0;
                 max = f64::NEG_INFINITY;
                 current = c;
             }
@@ -519,9 +544,13 @@ impl HistogramAccumulator {
             }
         }
         if max > f64::NEG_INFINITY {
-            self.sums[seg.row][k] += max * max;
-            self.weights[seg.row][k] += 1.0;
+            sum += max * max;
+            weight += 1.0;
         }
+        self.sums[seg.row][k] += sum;
+        self.weights[seg.row][k] += weight;
+        let pass = self.current_pass.map_or(0, |p| p as u64 + 1);
+        self.strongest[k].add(pass, sum, weight);
         let mut amps = seg.amplitude;
         amps.clear();
         if self.spare.len() < 8 {
@@ -582,6 +611,25 @@ impl HistogramAccumulator {
         } else {
             normalised.clone()
         };
+        let (mut trimmed, mut trimmed_terms) = (Vec::new(), Vec::new());
+        if statistic == BandStatistic::PassPeak {
+            let scale = if peak > 0.0 { 1.0 / (peak * peak) } else { 0.0 };
+            trimmed.reserve(nbins);
+            trimmed_terms.reserve(nbins);
+            for (k, s) in slice.clone().enumerate() {
+                let passes = self.pass_cover[s] as usize;
+                let (max_sum, max_weight) = self.strongest[s].strongest(trimmed_passes(passes));
+                let weight = terms[k] - max_weight;
+                if passes >= 2 && weight > 0.0 {
+                    let sum = self.sums[0][s] + self.sums[1][s] - max_sum;
+                    trimmed.push((sum / weight).max(0.0) * scale);
+                    trimmed_terms.push(weight);
+                } else {
+                    trimmed.push(0.0);
+                    trimmed_terms.push(0.0);
+                }
+            }
+        }
         Ok(AngleHistogram {
             origin_deg: lo as f64 * w,
             bin_width_deg: w,
@@ -594,7 +642,68 @@ impl HistogramAccumulator {
             passes: self.pass_cover[slice].to_vec(),
             terms,
             test,
+            trimmed,
+            trimmed_terms,
         })
+    }
+}
+
+/// How many of a band's strongest passes [`AngleHistogram::trimmed`] leaves out: one of two or
+/// three passes, two of four or more (two one-off impulses that happen to strike the same band
+/// in different passes are common when impulses are frequent; three are rare).
+pub fn trimmed_passes(passes: usize) -> usize {
+    if passes >= 4 {
+        2
+    } else {
+        1
+    }
+}
+
+/// One band's record of its two strongest passes: the sum and weight of the squared chunk
+/// maxima of the pass being accumulated, and of the two passes with the largest means so far.
+#[derive(Debug, Clone, Copy, Default)]
+struct PassShare {
+    /// 1 + the pass being accumulated (0: none yet).
+    pass: u64,
+    sum: f64,
+    weight: f64,
+    /// The strongest and the second strongest pass: (sum, weight); weight 0 when absent.
+    top: [(f64, f64); 2],
+}
+
+impl PassShare {
+    fn add(&mut self, pass: u64, sum: f64, weight: f64) {
+        if pass != self.pass {
+            self.settle();
+            self.pass = pass;
+        }
+        self.sum += sum;
+        self.weight += weight;
+    }
+
+    /// Ranks the current pass among the two strongest so far and starts afresh.
+    fn settle(&mut self) {
+        let stronger = |a: (f64, f64), b: (f64, f64)| b.1 == 0.0 || a.0 * b.1 > b.0 * a.1;
+        let cur = (self.sum, self.weight);
+        if cur.1 > 0.0 {
+            if stronger(cur, self.top[0]) {
+                self.top[1] = self.top[0];
+                self.top[0] = cur;
+            } else if stronger(cur, self.top[1]) {
+                self.top[1] = cur;
+            }
+        }
+        self.sum = 0.0;
+        self.weight = 0.0;
+    }
+
+    /// The sum and weight of the `n` (1 or 2) strongest passes, the current pass included.
+    fn strongest(mut self, n: usize) -> (f64, f64) {
+        self.settle();
+        self.top
+            .iter()
+            .take(n)
+            .fold((0.0, 0.0), |a, t| (a.0 + t.0, a.1 + t.1))
     }
 }
 
@@ -779,6 +888,124 @@ mod tests {
         for (k, (a, b)) in h.mean.iter().zip(&slow).enumerate() {
             assert!((a - b).abs() < 1e-12, "band {k}: {a} vs {b}");
         }
+    }
+
+    #[test]
+    fn the_strongest_passes_left_out_match_brute_force() {
+        // Five passes of uneven speed over 0–30°; each band's trimmed value must equal the
+        // mean of the squared chunk maxima of all passes but the two with the largest means
+        // (the strongest one where only two or three passes cover it), computed pass by pass.
+        let mut next = crate::testutil::uniform_lcg(5);
+        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
+        for p in 0..5 {
+            let start = angle.len();
+            let n = 3000 + 1000 * p;
+            // Passes 3 and 4 cover only 0–18°, so some bands have three passes, some five.
+            let span = if p < 3 { 30.0 } else { 18.0 };
+            for i in 0..n {
+                let u = i as f64 / n as f64;
+                let a = span * (u + 0.2 * (6.0 * u).sin() / 6.0);
+                let a = if p % 2 == 0 { a } else { span - a };
+                angle.push(a);
+                amp.push(
+                    next()
+                        + if p == 1 && (a - 12.5).abs() < 0.3 {
+                            5.0
+                        } else {
+                            0.0
+                        },
+                );
+                dir.push(if p % 2 == 0 {
+                    Direction::Forward
+                } else {
+                    Direction::Reverse
+                });
+            }
+            passes.push(Pass {
+                start,
+                end: angle.len(),
+                direction: dir[start],
+                start_deg: angle[start],
+                end_deg: angle[angle.len() - 1],
+            });
+        }
+        let cfg = HistogramConfig::default();
+        let h = build(&angle, &amp, &dir, &passes, &cfg).unwrap();
+        let m = median_samples_per_band_pass(&angle, &dir, &passes, cfg.bin_width_deg).unwrap();
+        // Per pass and band: (sum of squared chunk maxima, number of chunks).
+        let per_pass: Vec<Vec<(f64, f64)>> = passes
+            .iter()
+            .map(|p| {
+                let mut out = vec![(0.0, 0.0); h.len()];
+                let mut k_prev = usize::MAX;
+                let mut seg: Vec<f64> = Vec::new();
+                let mut flush = |k: usize, seg: &mut Vec<f64>| {
+                    if seg.is_empty() {
+                        return;
+                    }
+                    let n = seg.len();
+                    let chunks = ((n as f64 / m).round() as usize).max(1);
+                    // Sample j belongs to chunk floor(j · chunks / n), as in the module docs.
+                    let mut maxima = vec![f64::NEG_INFINITY; chunks];
+                    for (j, &x) in seg.iter().enumerate() {
+                        let c = j * chunks / n;
+                        maxima[c] = maxima[c].max(x);
+                    }
+                    for mx in maxima.into_iter().filter(|m| m.is_finite()) {
+                        out[k].0 += mx * mx;
+                        out[k].1 += 1.0;
+                    }
+                    seg.clear();
+                };
+                for i in p.start..p.end {
+                    let k = ((angle[i] - h.origin_deg) / h.bin_width_deg).floor() as usize;
+                    if k != k_prev {
+                        if k_prev != usize::MAX {
+                            flush(k_prev, &mut seg);
+                        }
+                        k_prev = k;
+                    }
+                    seg.push(amp[i]);
+                }
+                flush(k_prev, &mut seg);
+                out
+            })
+            .collect();
+        let peak = h.mean.iter().cloned().fold(0.0, f64::max);
+        let mut checked = [0; 6];
+        for k in 0..h.len() {
+            let mut ranked: Vec<(f64, f64)> = per_pass
+                .iter()
+                .map(|p| p[k])
+                .filter(|&(_, w)| w > 0.0)
+                .collect();
+            if ranked.len() < 2 {
+                assert_eq!(h.trimmed_terms[k], 0.0);
+                continue;
+            }
+            // Weakest first; keep all but the strongest `trimmed_passes`.
+            ranked.sort_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)));
+            let keep = ranked.len() - trimmed_passes(ranked.len());
+            let (s, w) = ranked[..keep]
+                .iter()
+                .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+            let want = s / w / (peak * peak);
+            assert!(
+                (h.trimmed[k] - want).abs() < 1e-9 * want.max(1.0),
+                "band {k}"
+            );
+            assert_eq!(h.trimmed_terms[k], w);
+            checked[ranked.len()] += 1;
+        }
+        assert!(checked[3] > 5 && checked[5] > 10, "{checked:?}");
+        // The burst of pass 1 at 12.5° is gone from the trimmed histogram only.
+        let k = h.band_of(12.5).unwrap();
+        assert!(
+            h.test[k] > 3.0 * h.trimmed[k],
+            "{} {}",
+            h.test[k],
+            h.trimmed[k]
+        );
     }
 
     #[test]

@@ -35,8 +35,8 @@
 //! groups is measured centre to centre; when one of them shows a single peak (its weaker entry or
 //! exit fell below the threshold), its centre is off by half the spall width, so the
 //! first-to-first and last-to-last spacings are tried as well and the best kept: the peak that
-//! was seen still lies one characteristic angle from its twin. A fault's score is the sum of its
-//! pair scores over all pairs.
+//! was seen still lies one characteristic angle from its twin. Pair scores are the evidence
+//! of the spacing table; the verdict weighs the comb (below).
 //!
 //! # Missing intermediate hits
 //! A multiple `k ≥ 2` predicts `k − 1` hits in between. When such an angle lies in the covered
@@ -49,21 +49,35 @@
 //! - inner race, 0.85: the spall turns with the shaft, 80° further round the bearing at every
 //!   hit, and often out of the load zone, so hits are expected to be missing.
 //!
-//! # Comb evidence
-//! For every fault, the groups linked by pairs within tolerance form combs (connected sets);
-//! the largest is fitted by least squares, `centre_j = φ + n_j · spacing`, with `n_j` the
-//! integer tooth index of group `j`. [`CombEvidence`] gives its groups, their tooth indices, the
-//! fitted spacing, the apparent slip (fitted over nominal, minus one), the RMS residual, the
-//! covered teeth with no group, and the groups the comb leaves unexplained. It is the evidence
-//! behind the score, for the report.
+//! # Comb evidence: the score of a fault
+//! Pair scores say which spacings fit; the *score* of a fault weighs all groups at once. Its
+//! hits lie on a comb `φ + t·α` (integer teeth `t`, spacing `α` inside the fault's window),
+//! with teeth missing where the load is low, and the other groups are spurious. For every
+//! fault the search tries every pair of groups (and, for a group of one peak, its twin's
+//! possible place half an entry–exit width away) as two teeth `k = 1, 2, …` apart, assigns
+//! every group to the nearest tooth within `base_tolerance_deg` τ, refits `φ` and `α` by
+//! least squares and keeps the comb with the most evidence:
+//!
+//! `E = (m − 1) ln(α / 2τ) + n_miss ln μ − ln(1 + (α_hi − α_lo) T / 2τ) − ln(n(n − 1)/2)`
+//!
+//! with `m` groups on the comb, `n_miss` covered teeth between its ends without a group, `μ`
+//! the fault's missing-hit factor, `T` teeth spanned and `n` groups in all. It is the log of a
+//! likelihood ratio against groups placed at random: after the first, each group on a tooth
+//! had the chance `2τ/α` of being there by accident; each covered but empty tooth costs what
+//! the physics makes it cost (above); the last two terms pay for the search, over the
+//! distinguishable spacings in the window and over the pairs that could anchor a comb (the
+//! look-elsewhere effect: a chance comb is easy among many groups). [`CombEvidence`] gives
+//! the comb: its groups, their tooth indices, the fitted spacing, the apparent slip (fitted
+//! over nominal, minus one), the RMS residual, the covered teeth with no group, and the
+//! groups it leaves unexplained. The score of a fault is `max(E, 0)`.
 //!
 //! # Verdict
 //! - no group: [`Verdict::None`];
 //! - one group: [`Verdict::Unidentified`] (a fault is present, its type cannot be isolated —
 //!   paper section VI);
-//! - otherwise the best-scoring fault, if its score reaches [`MatchConfig::min_score`], it has
-//!   a pair within tolerance, and it beats the runner-up by [`MatchConfig::decisive_ratio`];
-//!   else [`Verdict::Unidentified`].
+//! - otherwise the fault with the most evidence, if it reaches
+//!   [`MatchConfig::min_evidence`] and beats the runner-up by
+//!   [`MatchConfig::decisive_margin`]; else [`Verdict::Unidentified`].
 //!
 //! ```
 //! use angle_diag::bearing::BearingGeometry;
@@ -92,11 +106,13 @@ pub struct MatchConfig {
     pub contact_angle_uncertainty_deg: f64,
     /// Largest multiple of the characteristic angle considered. Default 4.
     pub max_multiple: u32,
-    /// A fault needs at least this score to be named. Default 0.45: one pair at the
-    /// characteristic angle, or one pair at twice it, is enough; a triple gap alone is not.
-    pub min_score: f64,
-    /// The best score must exceed the runner-up by this factor. Default 2.
-    pub decisive_ratio: f64,
+    /// A fault needs at least this comb evidence (natural log of the likelihood ratio, see the
+    /// module docs) to be named. Default 1.0: two groups one outer-race angle apart, on an
+    /// otherwise empty record, are enough (about 2.6); the same pair among seven groups is not.
+    pub min_evidence: f64,
+    /// The best evidence must exceed the runner-up's by this much (natural log). Default
+    /// ln 3 ≈ 1.1: the best comb is three times likelier.
+    pub decisive_margin: f64,
     /// Score factors for each covered but missing intermediate hit: outer race, inner race,
     /// ball. Default [0.25, 0.85, 0.4] (see the module docs).
     pub missing_hit_factor: [f64; 3],
@@ -109,8 +125,8 @@ impl Default for MatchConfig {
             slip_fraction: 0.03,
             contact_angle_uncertainty_deg: 0.0,
             max_multiple: 4,
-            min_score: 0.45,
-            decisive_ratio: 2.0,
+            min_evidence: 1.0,
+            decisive_margin: 3f64.ln(),
             missing_hit_factor: [0.25, 0.85, 0.4],
         }
     }
@@ -339,7 +355,8 @@ impl SpacingMatch {
 pub struct FaultScore {
     /// The fault kind.
     pub fault: FaultKind,
-    /// Sum of the pair scores.
+    /// Comb evidence: natural log of the likelihood ratio of the best comb against groups at
+    /// random, at least 0 (see the module docs).
     pub score: f64,
     /// Pairs whose spacing is within tolerance.
     pub pairs_within_tolerance: usize,
@@ -527,7 +544,6 @@ pub fn match_hypotheses(
                     score,
                     missing_hits: missing,
                 };
-                fs.score += score;
                 if m.within_tolerance(cfg) {
                     fs.pairs_within_tolerance += 1;
                 }
@@ -535,11 +551,12 @@ pub fn match_hypotheses(
             }
         }
     }
-    let combs: Vec<CombEvidence> = hyp
-        .faults
-        .iter()
-        .map(|h| comb(groups, h, &matches, &is_covered, cfg))
-        .collect();
+    let mut combs: Vec<CombEvidence> = Vec::with_capacity(3);
+    for (fi, (h, fs)) in hyp.faults.iter().zip(scores.iter_mut()).enumerate() {
+        let (c, evidence) = fit_comb(groups, h, fi, &matches, &is_covered, cfg);
+        fs.score = evidence;
+        combs.push(c);
+    }
     scores.sort_by(|a, b| b.score.total_cmp(&a.score));
     let verdict = match groups.len() {
         0 => Verdict::None,
@@ -547,10 +564,7 @@ pub fn match_hypotheses(
         _ => {
             let best = scores[0];
             let second = scores[1].score;
-            if best.score >= cfg.min_score
-                && best.pairs_within_tolerance > 0
-                && best.score >= cfg.decisive_ratio * second
-            {
+            if best.score >= cfg.min_evidence && best.score - second >= cfg.decisive_margin {
                 best.fault.into()
             } else {
                 Verdict::Unidentified
@@ -566,119 +580,222 @@ pub fn match_hypotheses(
     }
 }
 
-/// The largest comb of one fault: groups linked by pairs within tolerance, tooth indices from
-/// the pairs' multiples, then a least-squares fit of the spacing.
-fn comb(
+/// Most teeth a comb may span: bounds the search on long one-way recordings.
+const MAX_COMB_TEETH: i64 = 64;
+
+/// A comb candidate: phase, spacing, and its members with their tooth and matched position.
+struct Fit {
+    phi: f64,
+    alpha: f64,
+    /// (group, tooth, matched position), by group.
+    members: Vec<(usize, i64, f64)>,
+}
+
+/// The positions a group may be matched by: its centre, and for a group of one peak also the
+/// peak ± half the typical entry–exit width (its twin may have stayed below the threshold).
+fn positions(g: &GroupExtent, half_width_deg: f64) -> Vec<f64> {
+    let c = g.centre_deg();
+    if g.first_deg == g.last_deg && half_width_deg > 0.0 {
+        vec![c, c - half_width_deg, c + half_width_deg]
+    } else {
+        vec![c]
+    }
+}
+
+/// Assigns every group to its nearest tooth of `φ + t·α` within `tol_deg`; of two groups on one
+/// tooth the nearer stays.
+fn assign(pos: &[Vec<f64>], phi: f64, alpha: f64, tol_deg: f64) -> Vec<(usize, i64, f64)> {
+    let mut members: Vec<(usize, i64, f64, f64)> = Vec::new();
+    for (g, ps) in pos.iter().enumerate() {
+        let mut best: Option<(i64, f64, f64)> = None;
+        for &p in ps {
+            let t = ((p - phi) / alpha).round();
+            if t.abs() > MAX_COMB_TEETH as f64 {
+                continue;
+            }
+            let d = (p - phi - t * alpha).abs();
+            if d <= tol_deg && best.map_or(true, |b| d < b.2) {
+                best = Some((t as i64, p, d));
+            }
+        }
+        if let Some((t, p, d)) = best {
+            match members.iter_mut().find(|m| m.1 == t) {
+                Some(m) if d < m.3 => *m = (g, t, p, d),
+                Some(_) => {}
+                None => members.push((g, t, p, d)),
+            }
+        }
+    }
+    members.sort_by_key(|m| m.0);
+    members.into_iter().map(|(g, t, p, _)| (g, t, p)).collect()
+}
+
+/// Least-squares phase and spacing through the members (spacing kept within `alpha_range`).
+fn refit(members: &[(usize, i64, f64)], alpha_range: [f64; 2]) -> Option<(f64, f64)> {
+    if members.len() < 2 {
+        return None;
+    }
+    let n = members.len() as f64;
+    let mx = members.iter().map(|m| m.1 as f64).sum::<f64>() / n;
+    let my = members.iter().map(|m| m.2).sum::<f64>() / n;
+    let sxx: f64 = members.iter().map(|m| (m.1 as f64 - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let a = members
+        .iter()
+        .map(|m| (m.1 as f64 - mx) * (m.2 - my))
+        .sum::<f64>()
+        / sxx;
+    let a = a.clamp(alpha_range[0], alpha_range[1]);
+    Some((my - a * mx, a))
+}
+
+/// The comb of one fault with the most evidence, and that evidence (see the module docs).
+fn fit_comb(
     groups: &[GroupExtent],
     h: &FaultAngle,
+    fault_index: usize,
     matches: &[SpacingMatch],
     is_covered: &dyn Fn(f64) -> bool,
     cfg: &MatchConfig,
-) -> CombEvidence {
-    let edges: Vec<&SpacingMatch> = matches
-        .iter()
-        .filter(|m| m.fault == h.fault && m.within_tolerance(cfg))
-        .collect();
+) -> (CombEvidence, f64) {
     let n = groups.len();
-    let mut tooth: Vec<Option<i64>> = vec![None; n];
-    let mut best: (Vec<usize>, f64) = (Vec::new(), 0.0);
-    let mut best_teeth: Vec<Option<i64>> = vec![None; n];
-    let mut done = vec![false; n];
-    for start in 0..n {
-        if done[start] {
-            continue;
-        }
-        // Breadth-first over the pairs within tolerance; a group keeps the first index given.
-        tooth.iter_mut().for_each(|t| *t = None);
-        tooth[start] = Some(0);
-        let mut queue = vec![start];
-        let mut members = vec![start];
-        let mut weight = 0.0;
-        while let Some(i) = queue.pop() {
-            done[i] = true;
-            for e in &edges {
-                let other = if e.first == i {
-                    e.second
-                } else if e.second == i {
-                    e.first
-                } else {
-                    continue;
-                };
-                // Groups are by angle, so the later index is the higher tooth.
-                let dir = if groups[other].centre_deg() >= groups[i].centre_deg() {
-                    1
-                } else {
-                    -1
-                };
-                if tooth[other].is_none() {
-                    tooth[other] = Some(tooth[i].unwrap_or(0) + dir * i64::from(e.multiple));
-                    members.push(other);
-                    queue.push(other);
+    let tol = cfg.base_tolerance_deg.max(1e-6);
+    let mut widths: Vec<f64> = groups
+        .iter()
+        .filter(|g| g.last_deg > g.first_deg)
+        .map(|g| g.last_deg - g.first_deg)
+        .collect();
+    widths.sort_by(f64::total_cmp);
+    let half_width = widths.get(widths.len() / 2).map_or(0.0, |w| 0.5 * w);
+    let pos: Vec<Vec<f64>> = groups.iter().map(|g| positions(g, half_width)).collect();
+    let [lo, hi] = h.window_deg;
+    let lo = lo.max(1e-6);
+    let pairs_log = if n >= 2 {
+        ((n * (n - 1)) as f64 / 2.0).ln()
+    } else {
+        0.0
+    };
+    let evidence_of = |fit: &Fit| -> (f64, usize) {
+        let teeth: Vec<i64> = fit.members.iter().map(|m| m.1).collect();
+        let (t0, t1) = (
+            *teeth.iter().min().unwrap_or(&0),
+            *teeth.iter().max().unwrap_or(&0),
+        );
+        let missing = (t0 + 1..t1)
+            .filter(|t| !teeth.contains(t) && is_covered(fit.phi + fit.alpha * *t as f64))
+            .count();
+        let m = fit.members.len() as f64;
+        let per_tooth = (fit.alpha / (2.0 * tol)).ln().max(0.0);
+        let spacings = 1.0 + (hi - lo) * (t1 - t0) as f64 / (2.0 * tol);
+        let e = (m - 1.0) * per_tooth
+            + missing as f64 * cfg.missing_hit_factor[fault_index].max(1e-9).ln()
+            - spacings.ln()
+            - pairs_log;
+        (e, missing)
+    };
+    let mut best: Option<(Fit, f64, usize)> = None;
+    for i in 0..n {
+        for j in 0..n {
+            if i == j || groups[j].centre_deg() < groups[i].centre_deg() {
+                continue;
+            }
+            for &pi in &pos[i] {
+                for &pj in &pos[j] {
+                    let d = pj - pi;
+                    if d <= 0.0 {
+                        continue;
+                    }
+                    let k_lo = ((d - tol) / hi).ceil().max(1.0) as i64;
+                    let k_hi = (((d + tol) / lo).floor() as i64).min(MAX_COMB_TEETH);
+                    for k in k_lo..=k_hi {
+                        let kf = k as f64;
+                        let alpha = (d / kf).clamp(lo, hi);
+                        if (d - kf * alpha).abs() > tol {
+                            continue;
+                        }
+                        let mut fit = Fit {
+                            phi: pi,
+                            alpha,
+                            members: assign(&pos, pi, alpha, tol),
+                        };
+                        if let Some((phi, a)) = refit(&fit.members, [lo, hi]) {
+                            let again = assign(&pos, phi, a, tol);
+                            if again.len() >= fit.members.len() {
+                                fit = Fit {
+                                    phi,
+                                    alpha: a,
+                                    members: again,
+                                };
+                            }
+                        }
+                        if fit.members.len() < 2 {
+                            continue;
+                        }
+                        let (e, missing) = evidence_of(&fit);
+                        let better = best.as_ref().map_or(true, |b| {
+                            e > b.1 + 1e-12
+                                || (e > b.1 - 1e-12 && fit.members.len() > b.0.members.len())
+                        });
+                        if better {
+                            best = Some((fit, e, missing));
+                        }
+                    }
                 }
             }
         }
-        for e in &edges {
-            if members.contains(&e.first) && members.contains(&e.second) {
-                weight += e.score;
-            }
-        }
-        if members.len() > best.0.len() || (members.len() == best.0.len() && weight > best.1) {
-            best = (members, weight);
-            best_teeth = tooth.clone();
-        }
     }
-    let mut members = best.0;
-    members.sort_by(|&a, &b| groups[a].centre_deg().total_cmp(&groups[b].centre_deg()));
-    let base = members.first().and_then(|&i| best_teeth[i]).unwrap_or(0);
-    let teeth: Vec<i64> = members
+    let Some((fit, evidence, missing)) = best else {
+        let groups_on: Vec<usize> = if n > 0 { vec![0] } else { Vec::new() };
+        return (
+            CombEvidence {
+                fault: h.fault,
+                unexplained_groups: n.saturating_sub(groups_on.len()),
+                teeth: groups_on.iter().map(|_| 0).collect(),
+                groups: groups_on,
+                pairs: Vec::new(),
+                spacing_deg: None,
+                nominal_deg: h.nominal_deg,
+                apparent_slip: None,
+                residual_deg: None,
+                missing_teeth: 0,
+            },
+            0.0,
+        );
+    };
+    let t0 = fit.members.iter().map(|m| m.1).min().unwrap_or(0);
+    let members: Vec<usize> = fit.members.iter().map(|m| m.0).collect();
+    let ss: f64 = fit
+        .members
         .iter()
-        .map(|&i| best_teeth[i].unwrap_or(0) - base)
-        .collect();
-    let pairs: Vec<[usize; 2]> = edges
+        .map(|m| (m.2 - fit.phi - fit.alpha * m.1 as f64).powi(2))
+        .sum();
+    let pairs: Vec<[usize; 2]> = matches
         .iter()
-        .filter(|e| members.contains(&e.first) && members.contains(&e.second))
+        .filter(|e| {
+            e.fault == h.fault
+                && e.within_tolerance(cfg)
+                && members.contains(&e.first)
+                && members.contains(&e.second)
+        })
         .map(|e| [e.first, e.second])
         .collect();
-    let (mut spacing, mut residual, mut missing) = (None, None, 0);
-    if members.len() >= 2 {
-        let xs: Vec<f64> = teeth.iter().map(|&t| t as f64).collect();
-        let ys: Vec<f64> = members.iter().map(|&i| groups[i].centre_deg()).collect();
-        let mx = xs.iter().sum::<f64>() / xs.len() as f64;
-        let my = ys.iter().sum::<f64>() / ys.len() as f64;
-        let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
-        if sxx > 0.0 {
-            let a = xs
-                .iter()
-                .zip(&ys)
-                .map(|(x, y)| (x - mx) * (y - my))
-                .sum::<f64>()
-                / sxx;
-            let phi = my - a * mx;
-            let ss: f64 = xs
-                .iter()
-                .zip(&ys)
-                .map(|(x, y)| (y - phi - a * x).powi(2))
-                .sum();
-            spacing = Some(a);
-            residual = Some((ss / xs.len() as f64).sqrt());
-            let last = *teeth.last().unwrap_or(&0);
-            missing = (1..last)
-                .filter(|t| !teeth.contains(t) && is_covered(phi + a * *t as f64))
-                .count();
-        }
-    }
-    CombEvidence {
-        fault: h.fault,
-        unexplained_groups: n - members.len(),
-        groups: members,
-        teeth,
-        pairs,
-        spacing_deg: spacing,
-        nominal_deg: h.nominal_deg,
-        apparent_slip: spacing.map(|s| s / h.nominal_deg - 1.0),
-        residual_deg: residual,
-        missing_teeth: missing,
-    }
+    (
+        CombEvidence {
+            fault: h.fault,
+            unexplained_groups: n - members.len(),
+            teeth: fit.members.iter().map(|m| m.1 - t0).collect(),
+            groups: members,
+            pairs,
+            spacing_deg: Some(fit.alpha),
+            nominal_deg: h.nominal_deg,
+            apparent_slip: Some(fit.alpha / h.nominal_deg - 1.0),
+            residual_deg: Some((ss / fit.members.len() as f64).sqrt()),
+            missing_teeth: missing,
+        },
+        evidence.max(0.0),
+    )
 }
 
 #[cfg(test)]
@@ -807,6 +924,47 @@ mod tests {
     }
 
     #[test]
+    fn a_long_comb_beats_a_chance_pair() {
+        // A one-way pass over a 6205 (inner-race angle 66.5°): four hits of an inner-race
+        // spall, 2, 3 and 1 teeth apart at 1 % slip (65.7°; the rest fell outside the load
+        // zone), and two impulses 75° apart, close to the ball angle (76.4°). A pair alone
+        // would name the ball; the comb of four names the inner race.
+        let g = BearingGeometry::from_mm_deg(9, 7.94, 39.04, 0.0).unwrap();
+        let cfg = MatchConfig::default();
+        let h = Hypotheses::new(&g, &cfg);
+        let groups = pts(&[-493.5, -362.5, -300.5, -225.5, -165.5, -99.5]);
+        let r = match_hypotheses(&groups, &h, &[[-549.5, -4.5]], &cfg);
+        assert_eq!(r.verdict, Verdict::InnerRace, "{:?}", r.scores);
+        let comb = r.comb(FaultKind::InnerRace).unwrap();
+        assert_eq!(comb.groups, vec![0, 1, 4, 5]);
+        assert_eq!(comb.teeth, vec![0, 2, 5, 6]);
+        assert_eq!(comb.unexplained_groups, 2);
+        let pair = match_hypotheses(&pts(&[-300.5, -225.5]), &h, &[[-549.5, -4.5]], &cfg);
+        assert_eq!(pair.verdict, Verdict::Ball, "{:?}", pair.scores);
+        assert!((comb.spacing_deg.unwrap() - 65.7).abs() < 0.5, "{comb:?}");
+        assert!(r.score_of(FaultKind::InnerRace) > r.score_of(FaultKind::Ball) + 3.0);
+    }
+
+    #[test]
+    fn a_lone_pair_among_many_groups_is_not_enough() {
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        // Alone, two groups one outer-race angle (102°) apart name the outer race.
+        let alone = match_hypotheses(&pts(&[10.0, 112.0]), &h, &[], &cfg);
+        assert_eq!(alone.verdict, Verdict::OuterRace);
+        // The same pair among six scattered groups could be chance: the search over 28 pairs
+        // costs ln 28 of evidence.
+        let many = pts(&[10.0, 31.0, 112.0, 150.0, 187.0, 233.0, 254.0, 296.0]);
+        let r = match_hypotheses(&many, &h, &[], &cfg);
+        let e = r.score_of(FaultKind::OuterRace);
+        assert!(
+            (alone.score_of(FaultKind::OuterRace) - e - 28f64.ln()).abs() < 1e-9 || e == 0.0,
+            "{e}"
+        );
+        assert_ne!(r.verdict, Verdict::OuterRace, "{:?}", r.scores);
+    }
+
+    #[test]
     fn slip_windows_follow_the_cage_lag() {
         // Cage lag lengthens outer-race spacings by 1/(1 − s) and shortens inner-race ones by
         // (1 − FTF)/(1 − FTF + FTF s); the ball's window covers both.
@@ -839,7 +997,13 @@ mod tests {
         // 3 % slip on an outer-race spacing lies inside the window.
         let r = match_hypotheses(&pts(&[0.0, 105.0]), &h, &[], &cfg);
         assert_eq!(r.verdict, Verdict::OuterRace);
-        assert!((r.score_of(FaultKind::OuterRace) - 1.0).abs() < 1e-12);
+        // Two groups one tooth apart: E = ln(α / 2τ) − ln(1 + (α_hi − α_lo) / 2τ).
+        let o = h.of(FaultKind::OuterRace);
+        let tau = cfg.base_tolerance_deg;
+        let want = (105.0 / (2.0 * tau)).ln()
+            - (1.0 + (o.window_deg[1] - o.window_deg[0]) / (2.0 * tau)).ln();
+        let got = r.score_of(FaultKind::OuterRace);
+        assert!((got - want).abs() < 1e-9, "{got} {want}");
         // An inner-race spacing 3 % *longer* than nominal is not what slip does to it.
         let long = match_hypotheses(&pts(&[0.0, 80.53 * 1.03]), &h, &[], &cfg);
         let m = long

@@ -52,6 +52,16 @@
 //! passed once there, and the spacing test of [`crate::matching`] has to tell a comb of hits
 //! from scattered impulses.
 //!
+//! # Recurrence without the strongest passes
+//! The direction check cannot see an impulse on a one-direction record, nor two one-off
+//! impulses that happen to strike the same band on a forward and a reverse pass (with
+//! impulses every second or two, such coincidences are common). So, where at least two passes
+//! cover a peak's band, the histogram with each band's strongest pass (two of four or more)
+//! left out ([`AngleHistogram::trimmed`]) is standardised like the combined one, and the peak
+//! is kept only if it reaches [`PeakConfig::strongest_pass_out_z`] (default 2) within its
+//! band ± 1. A fault hit recurs on the passes that remain and keeps most of its height; a
+//! coincidence of one or two impulses is removed whole.
+//!
 //! # Groups
 //! A spall gives two hits close together, the entry and the exit (paper Fig. 17: bands 27 and
 //! 33). Peaks closer than [`PeakConfig::merge_deg`] are merged into one group. A group's centre
@@ -91,6 +101,12 @@ pub struct PeakConfig {
     /// is dropped as a one-off impulse (see the module docs). `f64::NEG_INFINITY` turns the
     /// check off. Default 2.0.
     pub direction_consistency_z: f64,
+    /// Recurrence with the strongest passes left out: where at least two passes cover a peak's
+    /// band, the histogram without each band's strongest passes ([`AngleHistogram::trimmed`]),
+    /// standardised like the combined one, must reach this robust z within ± 1 band of it, or
+    /// the peak is dropped as an impulse that struck during one pass (see the module docs).
+    /// `f64::NEG_INFINITY` turns the check off. Default 2.0.
+    pub strongest_pass_out_z: f64,
     /// Cross-pass consistency, applied by [`require_consistency`] (see
     /// [`crate::consistency`]). Default [`ConsistencyConfig::default`].
     pub pass_consistency: ConsistencyConfig,
@@ -106,6 +122,7 @@ impl Default for PeakConfig {
             z_margin: 0.5,
             min_prominence: 0.05,
             direction_consistency_z: 2.0,
+            strongest_pass_out_z: 2.0,
             pass_consistency: ConsistencyConfig::default(),
         }
     }
@@ -319,15 +336,14 @@ fn direction_z(h: &AngleHistogram, row: usize, cfg: &PeakConfig, half: usize) ->
         .filter(|&&c| c > 0)
         .map(|&c| c as f64)
         .collect();
-    let mut out = vec![None; n];
     if covered.is_empty() {
-        return out;
+        return vec![None; n];
     }
     let min_count = (cfg.min_coverage_fraction * median(&mut covered)).max(1.0);
     let tested: Vec<usize> = (0..n).filter(|&k| counts[k] as f64 >= min_count).collect();
     // Fewer bands than a baseline window: no robust scale to speak of.
     if tested.len() < 7 {
-        return out;
+        return vec![None; n];
     }
     let value = |k: usize| {
         let v = h.by_direction[[row, k]];
@@ -343,6 +359,20 @@ fn direction_z(h: &AngleHistogram, row: usize, cfg: &PeakConfig, half: usize) ->
             h.terms[k] * counts[k] as f64 / h.counts[k] as f64
         }
     };
+    standardise(n, &tested, value, terms, half)
+}
+
+/// Robust z-scores of `value` over the `tested` bands (`None` elsewhere), standardised as the
+/// combined histogram is in [`find`]: running-median baseline over ± `half` tested bands,
+/// √terms weighting, median/MAD scale.
+fn standardise(
+    n: usize,
+    tested: &[usize],
+    value: impl Fn(usize) -> f64,
+    terms: impl Fn(usize) -> f64,
+    half: usize,
+) -> Vec<Option<f64>> {
+    let mut out = vec![None; n];
     let mut window: Vec<f64> = Vec::with_capacity(2 * half + 1);
     let u: Vec<f64> = tested
         .iter()
@@ -365,6 +395,37 @@ fn direction_z(h: &AngleHistogram, row: usize, cfg: &PeakConfig, half: usize) ->
         }
     }
     out
+}
+
+/// Robust z-scores of the histogram with each band's strongest pass left out
+/// ([`AngleHistogram::trimmed`]), `None` where fewer than two passes cover the band, it is
+/// poorly covered, or the statistic keeps no trimmed values.
+fn trimmed_z(h: &AngleHistogram, min_count: f64, half: usize) -> Vec<Option<f64>> {
+    let n = h.len();
+    if h.trimmed.len() != n || h.trimmed_terms.len() != n {
+        return vec![None; n];
+    }
+    let tested: Vec<usize> = (0..n)
+        .filter(|&k| h.trimmed_terms[k] > 0.0 && h.counts[k] as f64 >= min_count)
+        .collect();
+    // Fewer bands than a baseline window: no robust scale to speak of.
+    if tested.len() < 7 {
+        return vec![None; n];
+    }
+    standardise(n, &tested, |k| h.trimmed[k], |k| h.trimmed_terms[k], half)
+}
+
+/// True unless the bands `band ± 1` that at least two passes cover all stay below `z_min` with
+/// their strongest pass left out.
+fn recurs_without_strongest_pass(band: usize, trimmed: &[Option<f64>], z_min: f64) -> bool {
+    let lo = band.saturating_sub(1);
+    let hi = (band + 1).min(trimmed.len().saturating_sub(1));
+    let best = trimmed[lo..=hi]
+        .iter()
+        .flatten()
+        .cloned()
+        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))));
+    best.map_or(true, |z| z >= z_min)
 }
 
 /// True when every direction that covers the bands `first_band ..= last_band` (± 1) reaches
@@ -486,6 +547,12 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     } else {
         [Vec::new(), Vec::new()]
     };
+    let check_trimmed = cfg.strongest_pass_out_z > f64::NEG_INFINITY;
+    let trimmed = if check_trimmed {
+        trimmed_z(h, min_count, half)
+    } else {
+        Vec::new()
+    };
     for &k in &tested {
         if z[k] <= band_threshold[k] || h.normalised[k] - baseline_amplitude(k) < cfg.min_prominence
         {
@@ -494,6 +561,9 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
         if check_directions
             && !consistent_across_directions(k, k, &rows, cfg.direction_consistency_z)
         {
+            continue;
+        }
+        if check_trimmed && !recurs_without_strongest_pass(k, &trimmed, cfg.strongest_pass_out_z) {
             continue;
         }
         let left = if k > 0 { h.normalised[k - 1] } else { f64::MIN };
@@ -679,6 +749,7 @@ mod tests {
         let h = build(&angle, &amp, &dir, &passes, &hcfg).unwrap();
         let mut cfg = PeakConfig {
             direction_consistency_z: f64::NEG_INFINITY,
+            strongest_pass_out_z: f64::NEG_INFINITY,
             ..PeakConfig::default()
         };
         cfg.pass_consistency.mode = mode;
@@ -834,6 +905,7 @@ mod tests {
             let h = oscillating_hist(2.0, 6.0, seed);
             let off = PeakConfig {
                 direction_consistency_z: f64::NEG_INFINITY,
+                strongest_pass_out_z: f64::NEG_INFINITY,
                 ..PeakConfig::default()
             };
             // Without the check both bumps are significant groups: the test can fail.
@@ -854,6 +926,75 @@ mod tests {
                 .iter()
                 .all(|p| (p.angle_deg - 120.5).abs() > 1.0));
         }
+    }
+
+    /// Five forward passes over 0–200° (a crane slewing one way and returning fast), 100
+    /// samples per degree of uniform noise in [0, 1); a weak hit of `hit` at 50.5° on every
+    /// pass, and a one-off impulse of `spike` at 120.5° during the third pass only.
+    fn same_direction_hist(hit: f64, spike: f64, seed: u64) -> AngleHistogram {
+        let mut next = crate::testutil::uniform_lcg(seed);
+        let per_pass = 20_000;
+        let (mut angle, mut amp, mut passes) = (vec![], vec![], vec![]);
+        for p in 0..5 {
+            let start = angle.len();
+            for i in 0..per_pass {
+                let a = i as f64 * 200.0 / per_pass as f64;
+                let mut x = next();
+                if (a - 50.5).abs() < 0.02 {
+                    x += hit;
+                }
+                if p == 2 && (a - 120.5).abs() < 0.02 {
+                    x += spike;
+                }
+                angle.push(a);
+                amp.push(x);
+            }
+            passes.push(Pass {
+                start,
+                end: angle.len(),
+                direction: Direction::Forward,
+                start_deg: 0.0,
+                end_deg: 200.0,
+            });
+        }
+        let dir = vec![Direction::Forward; angle.len()];
+        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+    }
+
+    #[test]
+    fn an_impulse_of_one_pass_is_dropped_with_the_strongest_pass_left_out() {
+        // Under noise alone a band reaches z = 2 within ± 1 band with probability about 0.07,
+        // so the impulse may survive now and then; the hit must survive always.
+        let mut dropped = 0;
+        for seed in 1..11 {
+            // The hit is weak (0.8 over noise in [0, 1)): no single pass needs to clear a
+            // noise threshold for it to survive.
+            let h = same_direction_hist(0.8, 8.0, seed);
+            let at = |a: &PeakAnalysis, deg: f64| {
+                a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0)
+            };
+            let off = PeakConfig {
+                strongest_pass_out_z: f64::NEG_INFINITY,
+                ..PeakConfig::default()
+            };
+            // One direction only: the direction check cannot tell them apart, so without the
+            // new check both are significant groups.
+            let all = find(&h, &off);
+            assert!(
+                at(&all, 50.5) && at(&all, 120.5),
+                "{seed}: {:?}",
+                all.groups
+            );
+            let checked = find(&h, &PeakConfig::default());
+            assert!(at(&checked, 50.5), "{seed}: {:?}", checked.groups);
+            if !at(&checked, 120.5) {
+                dropped += 1;
+            }
+        }
+        assert!(
+            dropped >= 8,
+            "the impulse was dropped on {dropped} of 10 seeds"
+        );
     }
 
     #[test]

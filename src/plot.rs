@@ -1191,6 +1191,8 @@ mod tests {
             statistic: BandStatistic::Mean,
             terms: counts.iter().map(|&c| c as f64).collect(),
             test: values.to_vec(),
+            trimmed: Vec::new(),
+            trimmed_terms: Vec::new(),
         }
     }
 
@@ -1720,6 +1722,7 @@ pub fn draw_band_scores<DB: DrawingBackend>(
             match c.kind {
                 crate::band::CandidateKind::Grid => format!("level {:.1}", c.level),
                 crate::band::CandidateKind::WideDefault => "the wide default band".into(),
+                crate::band::CandidateKind::Centred => "centred on a kurtosis peak".into(),
             },
             sel.score,
             c.kurtosis
