@@ -660,9 +660,26 @@ pub fn select_band(
 
     let alpha = stages.peaks.false_alarm_probability / picked.len() as f64;
     let mut last_error = None;
-    for &i in &picked {
-        let c = candidates[i];
-        match analyse_band(accel, sample_rate_hz, [c.lo_hz, c.hi_hz], stages, alpha) {
+    // The re-scores are independent: two threads share them (a streaming run's parser is
+    // idle meanwhile, waiting for the DSP side to take its chunks).
+    let bands: Vec<[f64; 2]> = picked
+        .iter()
+        .map(|&i| [candidates[i].lo_hz, candidates[i].hi_hz])
+        .collect();
+    let run = |b: &[f64; 2]| analyse_band(accel, sample_rate_hz, *b, stages, alpha);
+    let half = bands.len().div_ceil(2);
+    let (first, second) = bands.split_at(half);
+    let results: Vec<Result<PeakAnalysis, DiagnoseError>> = std::thread::scope(|s| {
+        let other = s.spawn(|| second.iter().map(run).collect::<Vec<_>>());
+        let mut out: Vec<_> = first.iter().map(run).collect();
+        match other.join() {
+            Ok(rest) => out.extend(rest),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+        out
+    });
+    for (&i, r) in picked.iter().zip(results) {
+        match r {
             Ok(p) => candidates[i].evidence = Some(evidence(&p)),
             Err(e) => last_error = Some(e),
         }
