@@ -27,8 +27,8 @@
 //! # The strongest passes left out
 //! For the pass-peak statistic the histogram also keeps, per band, the shares of the two
 //! passes whose own means of squared maxima are the largest, and reports the band value
-//! without the strongest one (two or three passes) or two (four or more passes;
-//! [`AngleHistogram::trimmed`], [`trimmed_passes`]). This is a leave-one-out (jackknife-style) check of
+//! without the strongest one (three passes) or two (four or more passes;
+//! [`AngleHistogram::trimmed`], [`trimmed_passes`]); bands of fewer than three passes get none. This is a leave-one-out (jackknife-style) check of
 //! recurrence that keeps weak hits, unlike counting per-pass exceedances
 //! ([`crate::consistency`]): a weak hit that recurs on every pass keeps the trimmed value
 //! above the floor although no single pass clears a noise threshold, while an impulse that
@@ -147,11 +147,12 @@ pub struct AngleHistogram {
     /// `test` with the strongest passes left out (pass-peak statistic only; empty otherwise):
     /// per band, the mean of the squared chunk maxima of every pass but the
     /// [`trimmed_passes`] whose own means are the largest, in the units of `test`. 0 where
-    /// fewer than two passes cover the band.
+    /// fewer than [`TRIMMED_MIN_PASSES`] passes cover the band.
     /// A hit that recurs on every pass barely moves; a one-off impulse vanishes (see the
     /// module docs and [`crate::peaks`]).
     pub trimmed: Vec<f64>,
-    /// Number of terms behind `trimmed` (0 where the band has fewer than two passes).
+    /// Number of terms behind `trimmed` (0 where the band has fewer than
+    /// [`TRIMMED_MIN_PASSES`] passes).
     pub trimmed_terms: Vec<f64>,
 }
 
@@ -620,7 +621,7 @@ impl HistogramAccumulator {
                 let passes = self.pass_cover[s] as usize;
                 let (max_sum, max_weight) = self.strongest[s].strongest(trimmed_passes(passes));
                 let weight = terms[k] - max_weight;
-                if passes >= 2 && weight > 0.0 {
+                if passes >= TRIMMED_MIN_PASSES && weight > 0.0 {
                     let sum = self.sums[0][s] + self.sums[1][s] - max_sum;
                     trimmed.push((sum / weight).max(0.0) * scale);
                     trimmed_terms.push(weight);
@@ -647,6 +648,12 @@ impl HistogramAccumulator {
         })
     }
 }
+
+/// Fewest passes over a band for [`AngleHistogram::trimmed`]: with two, leaving one out
+/// leaves a single pass (for an oscillating stroke, the cross-direction check of
+/// [`crate::peaks`] already asks each pass to show the hit, at its own, better-scaled z), and a
+/// weak entry edge seen on one pass would be lost.
+pub const TRIMMED_MIN_PASSES: usize = 3;
 
 /// How many of a band's strongest passes [`AngleHistogram::trimmed`] leaves out: one of two or
 /// three passes, two of four or more (two one-off impulses that happen to strike the same band
@@ -979,7 +986,7 @@ mod tests {
                 .map(|p| p[k])
                 .filter(|&(_, w)| w > 0.0)
                 .collect();
-            if ranked.len() < 2 {
+            if ranked.len() < TRIMMED_MIN_PASSES {
                 assert_eq!(h.trimmed_terms[k], 0.0);
                 continue;
             }

@@ -55,8 +55,8 @@
 //! # Recurrence without the strongest passes
 //! The direction check cannot see an impulse on a one-direction record, nor two one-off
 //! impulses that happen to strike the same band on a forward and a reverse pass (with
-//! impulses every second or two, such coincidences are common). So, where at least two passes
-//! cover a peak's band, the histogram with each band's strongest pass (two of four or more)
+//! impulses every second or two, such coincidences are common). So, where at least three
+//! passes cover a peak's band, the histogram with each band's strongest pass (two of four or more)
 //! left out ([`AngleHistogram::trimmed`]) is standardised like the combined one, and the peak
 //! is kept only if it reaches [`PeakConfig::strongest_pass_out_z`] (default 2) within its
 //! band ± 1. A fault hit recurs on the passes that remain and keeps most of its height; a
@@ -101,7 +101,7 @@ pub struct PeakConfig {
     /// is dropped as a one-off impulse (see the module docs). `f64::NEG_INFINITY` turns the
     /// check off. Default 2.0.
     pub direction_consistency_z: f64,
-    /// Recurrence with the strongest passes left out: where at least two passes cover a peak's
+    /// Recurrence with the strongest passes left out: where at least three passes cover a peak's
     /// band, the histogram without each band's strongest passes ([`AngleHistogram::trimmed`]),
     /// standardised like the combined one, must reach this robust z within ± 1 band of it, or
     /// the peak is dropped as an impulse that struck during one pass (see the module docs).
@@ -398,7 +398,7 @@ fn standardise(
 }
 
 /// Robust z-scores of the histogram with each band's strongest pass left out
-/// ([`AngleHistogram::trimmed`]), `None` where fewer than two passes cover the band, it is
+/// ([`AngleHistogram::trimmed`]), `None` where fewer than three passes cover the band, it is
 /// poorly covered, or the statistic keeps no trimmed values.
 fn trimmed_z(h: &AngleHistogram, min_count: f64, half: usize) -> Vec<Option<f64>> {
     let n = h.len();
@@ -415,7 +415,7 @@ fn trimmed_z(h: &AngleHistogram, min_count: f64, half: usize) -> Vec<Option<f64>
     standardise(n, &tested, |k| h.trimmed[k], |k| h.trimmed_terms[k], half)
 }
 
-/// True unless the bands `band ± 1` that at least two passes cover all stay below `z_min` with
+/// True unless the bands `band ± 1` that at least three passes cover all stay below `z_min` with
 /// their strongest pass left out.
 fn recurs_without_strongest_pass(band: usize, trimmed: &[Option<f64>], z_min: f64) -> bool {
     let lo = band.saturating_sub(1);
