@@ -1,6 +1,9 @@
 //! The streaming diagnosis against the in-memory one, and the in-memory filter + histogram
 //! stage, in samples per second, on the paper's stroke at 6 RPM and 50 kHz (1 M samples) with a
-//! fixed band. Run with `cargo bench --bench stream`.
+//! fixed band; the streamed diagnosis with the automatic band (the CLI's default) on 4 M
+//! samples, so that the stream runs past the 2²¹-sample selection prefix; and a shaft that
+//! reverses at nearly every sample (the bounded-cost case found by fuzzing). Run with
+//! `cargo bench --bench stream`.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -54,7 +57,7 @@ fn stream(c: &mut Criterion) {
             s.finish().expect("finish")
         })
     });
-    let shaft = angle::process(
+    let shaft_stage = angle::process(
         &rec.shaft_angle_deg,
         rec.sample_rate_hz,
         &AngleConfig::default(),
@@ -67,10 +70,10 @@ fn stream(c: &mut Criterion) {
                 let y = filter.filtfilt(black_box(&rec.accel)).expect("filtfilt");
                 let amp = amplitude(&y, kind);
                 histogram::build(
-                    &shaft.angle_deg,
+                    &shaft_stage.angle_deg,
                     &amp,
-                    &shaft.direction,
-                    &shaft.passes,
+                    &shaft_stage.direction,
+                    &shaft_stage.passes,
                     &HistogramConfig::default(),
                 )
                 .expect("histogram")
@@ -80,5 +83,88 @@ fn stream(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, stream);
+/// Pushes a recording through a [`StreamDiagnoser`] in chunks of 65 536 samples, as the CLI
+/// does.
+fn streamed(
+    accel: &[f64],
+    angle_deg: &[f64],
+    fs: f64,
+    cfg: &DiagnoseConfig,
+) -> angle_diag::diagnose::Diagnosis {
+    let mut s = StreamDiagnoser::new(fs, cfg, &StreamConfig::default()).expect("new");
+    for (a, g) in accel.chunks(65_536).zip(angle_deg.chunks(65_536)) {
+        s.push(a, g).expect("push");
+    }
+    s.finish().expect("finish")
+}
+
+fn stream_auto(c: &mut Criterion) {
+    let synth = SynthConfig {
+        profile: MotionProfile::Trapezoidal {
+            speed_rpm: 6.0,
+            stroke_s: 4.0,
+            dwell_s: 1.0,
+            ramp_s: 0.2,
+        },
+        duration_s: 80.0,
+        sample_rate_hz: 50_000.0,
+        resonance_hz: 3000.0,
+        ..SynthConfig::default()
+    };
+    let rec = generate(&synth).expect("synth").recording;
+    let cfg = DiagnoseConfig::new(synth.geometry);
+    let mut group = c.benchmark_group("stream");
+    group.throughput(Throughput::Elements(rec.len() as u64));
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(15));
+    group.bench_function("streamed_auto_band_4M", |b| {
+        b.iter(|| {
+            streamed(
+                black_box(&rec.accel),
+                &rec.shaft_angle_deg,
+                rec.sample_rate_hz,
+                &cfg,
+            )
+        })
+    });
+    group.finish();
+}
+
+/// A shaft that reverses at nearly every sample: 50 000 samples at 1 kHz of random steps of
+/// up to ±20°, no angle smoothing, bands of 1°, the automatic band (as the unit test
+/// `a_shaft_reversing_at_nearly_every_sample_gets_a_sane_diagnosis` in `src/stream.rs`).
+fn stream_reversing(c: &mut Criterion) {
+    let n = 50_000;
+    let fs = 1000.0;
+    let mut state = 5u64;
+    let mut rng = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut a = 0.0;
+    let angle: Vec<f64> = (0..n)
+        .map(|_| {
+            a += 20.0 * (2.0 * rng() - 1.0) + 0.02;
+            a
+        })
+        .collect();
+    let accel: Vec<f64> = (0..n).map(|_| 2.0 * rng() - 1.0).collect();
+    let mut cfg = DiagnoseConfig::new(SynthConfig::default().geometry);
+    cfg.histogram.bin_width_deg = 1.0;
+    cfg.angle = AngleConfig {
+        smoothing_s: 0.0,
+        ..AngleConfig::default()
+    };
+    let mut group = c.benchmark_group("stream");
+    group.throughput(Throughput::Elements(n as u64));
+    group.sample_size(10);
+    group.bench_function("streamed_reversing_50k", |b| {
+        b.iter(|| streamed(black_box(&accel), &angle, fs, &cfg))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, stream, stream_auto, stream_reversing);
 criterion_main!(benches);

@@ -219,14 +219,43 @@ pub fn normal_quantile(p: f64) -> f64 {
 /// `t` times. Beyond `t = 12` (where the cost, growing as t², passes a few milliseconds) the
 /// Cornish–Fisher expansion with the mean's skewness 1.1395/√t and excess kurtosis 2.4/t is
 /// used instead.
+///
+/// The convolutions for one `p` give every `t` up to 12 on the way, so the values for all of
+/// them are computed in one sweep and kept (for the last [`GUMBEL_TABLES_KEPT`] values of `p`):
+/// a histogram whose bands hold many different small numbers of terms (a shaft reversing at
+/// nearly every sample) then costs one sweep per `p`, not one per band and call.
 pub fn gumbel_mean_z_quantile(t: u32, p: f64) -> f64 {
-    if t > 12 {
+    if t > GUMBEL_GRID_MAX_TERMS {
         let z = normal_quantile(1.0 - p);
         let (g1, g2) = (1.1395 / f64::from(t).sqrt(), 2.4 / f64::from(t));
         return z + (z * z - 1.0) * g1 / 6.0 + (z.powi(3) - 3.0 * z) * g2 / 24.0
             - (2.0 * z.powi(3) - 5.0 * z) * g1 * g1 / 36.0;
     }
     let t = t.max(1) as usize;
+    let key = p.to_bits();
+    let mut tables = GUMBEL_TABLES
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, table)) = tables.iter().find(|(k, _)| *k == key) {
+        return table[t - 1];
+    }
+    let table = gumbel_mean_z_table(p);
+    if tables.len() >= GUMBEL_TABLES_KEPT {
+        tables.remove(0);
+    }
+    tables.push((key, table));
+    table[t - 1]
+}
+
+/// Largest number of terms whose quantile is computed on the grid.
+const GUMBEL_GRID_MAX_TERMS: u32 = 12;
+/// Tables of [`gumbel_mean_z_quantile`] kept, one per tail probability.
+const GUMBEL_TABLES_KEPT: usize = 32;
+type GumbelTable = [f64; GUMBEL_GRID_MAX_TERMS as usize];
+static GUMBEL_TABLES: std::sync::Mutex<Vec<(u64, GumbelTable)>> = std::sync::Mutex::new(Vec::new());
+
+/// [`gumbel_mean_z_quantile`] on the grid for `t = 1..=12`, from one sequence of convolutions.
+fn gumbel_mean_z_table(p: f64) -> GumbelTable {
     let h = 0.02;
     let lo = -4.0;
     let hi = 4.0 + (1.0 / p.max(1e-300)).ln().min(700.0);
@@ -235,20 +264,30 @@ pub fn gumbel_mean_z_quantile(t: u32, p: f64) -> f64 {
     let one: Vec<f64> = (0..m)
         .map(|i| cdf(lo + (i as f64 + 1.0) * h) - cdf(lo + i as f64 * h))
         .collect();
+    let mut table = [0.0; GUMBEL_GRID_MAX_TERMS as usize];
     // Sum of t variables: support starts at t·lo, cell i covers [t·lo + i·h, … + h).
     let mut sum = one.clone();
-    for _ in 1..t {
-        let mut next = vec![0.0; sum.len() + m - 1];
-        for (i, &a) in sum.iter().enumerate() {
-            if a < 1e-300 {
-                continue;
+    for (ti, entry) in table.iter_mut().enumerate() {
+        if ti > 0 {
+            let mut next = vec![0.0; sum.len() + m - 1];
+            for (i, &a) in sum.iter().enumerate() {
+                if a < 1e-300 {
+                    continue;
+                }
+                for (j, &b) in one.iter().enumerate() {
+                    next[i + j] += a * b;
+                }
             }
-            for (j, &b) in one.iter().enumerate() {
-                next[i + j] += a * b;
-            }
+            sum = next;
         }
-        sum = next;
+        *entry = z_quantile_of_sum(&sum, ti + 1, lo, h, p);
     }
+    table
+}
+
+/// The robust-z `1 − p` quantile of the mean of `t` variables whose sum has the cell masses
+/// `sum` (cell i covers [t·lo + i·h, … + h)).
+fn z_quantile_of_sum(sum: &[f64], t: usize, lo: f64, h: f64, p: f64) -> f64 {
     let total: f64 = sum.iter().sum();
     let mut acc = 0.0;
     let cum: Vec<f64> = sum

@@ -587,3 +587,63 @@ impl Running {
         self.travel_deg += (p.end_deg - p.start_deg).abs();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::diagnose;
+    use crate::matching::Verdict;
+    use crate::synth::SynthConfig;
+    use crate::Recording;
+
+    /// A shaft reversing at nearly every sample, as found by fuzzing (2000 such samples took
+    /// 1.3 s): `n` samples at 1 kHz of random steps of up to ±20° with no angle smoothing,
+    /// random acceleration, bands of 1°, and so thousands of tiny passes over a range of a
+    /// few hundred degrees. Each band then holds a different small number of pass maxima,
+    /// whose peak thresholds ([`crate::peaks::gumbel_mean_z_quantile`]) were computed afresh
+    /// for every band and call.
+    fn reversing(n: usize) -> (Recording, DiagnoseConfig) {
+        let mut rng = crate::testutil::uniform_lcg(5);
+        let mut a = 0.0;
+        let shaft_angle_deg: Vec<f64> = (0..n)
+            .map(|_| {
+                a += 20.0 * (2.0 * rng() - 1.0) + 0.02;
+                a
+            })
+            .collect();
+        let accel: Vec<f64> = (0..n).map(|_| 2.0 * rng() - 1.0).collect();
+        let fs = 1000.0;
+        let mut cfg = DiagnoseConfig::new(SynthConfig::default().geometry);
+        cfg.histogram.bin_width_deg = 1.0;
+        cfg.angle.smoothing_s = 0.0;
+        let rec = Recording {
+            sample_rate_hz: fs,
+            time_s: (0..n).map(|i| i as f64 / fs).collect(),
+            accel,
+            shaft_angle_deg,
+        };
+        (rec, cfg)
+    }
+
+    #[test]
+    fn a_shaft_reversing_at_nearly_every_sample_gets_a_sane_diagnosis() {
+        let (rec, cfg) = reversing(50_000);
+        let mut s = StreamDiagnoser::new(rec.sample_rate_hz, &cfg, &StreamConfig::default())
+            .expect("valid settings");
+        for (a, g) in rec.accel.chunks(4096).zip(rec.shaft_angle_deg.chunks(4096)) {
+            s.push(a, g).expect("push");
+        }
+        let streamed = s.finish().expect("a diagnosis");
+        let whole = diagnose(&rec, &cfg).expect("a diagnosis");
+        // Thousands of passes, random amplitude: nothing recurs at an angle.
+        assert!(
+            streamed.motion.passes > 10_000,
+            "{}",
+            streamed.motion.passes
+        );
+        assert_eq!(streamed.motion.passes, whole.motion.passes);
+        assert_eq!(streamed.verdict, Verdict::None);
+        assert_eq!(whole.verdict, Verdict::None);
+        assert_eq!(streamed.band_hz, whole.band_hz);
+    }
+}
