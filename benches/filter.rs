@@ -5,7 +5,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use angle_diag::amplitude::{EnvelopeConfig, EnvelopeDetector};
-use angle_diag::filter::{butterworth_bandpass, run_cascade_with, CascadeOrder};
+use angle_diag::filter::{butterworth_bandpass, run_cascade_with, CascadeOrder, SosFilter};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -53,6 +53,20 @@ fn stages(c: &mut Criterion) {
     group.bench_function("filtfilt_order4", |b| {
         b.iter(|| bp.filtfilt_into(black_box(&x), &mut out).unwrap())
     });
+    let mut out2 = vec![0.0; N];
+    let bp2 = butterworth_bandpass(4, 3000.0, 5000.0, 51_200.0).unwrap();
+    group.throughput(Throughput::Elements(2 * N as u64));
+    group.bench_function("filtfilt_pair_order4", |b| {
+        b.iter(|| {
+            SosFilter::filtfilt_pair_into(
+                [&bp, &bp2],
+                [black_box(&x), black_box(&x)],
+                [&mut out, &mut out2],
+            )
+            .unwrap()
+        })
+    });
+    group.throughput(Throughput::Elements(N as u64));
     let mut detector = EnvelopeDetector::new(EnvelopeConfig::default()).unwrap();
     group.bench_function("envelope", |b| {
         b.iter(|| detector.envelope_into(black_box(&x), &mut out).unwrap())

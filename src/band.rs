@@ -108,7 +108,7 @@ use crate::amplitude::{amplitude, AmplitudeKind};
 use crate::angle::{Direction, ShaftAngle};
 use crate::diagnose::{end_guard_samples, resolve_band, BandChoice};
 use crate::error::DiagnoseError;
-use crate::filter::butterworth_bandpass;
+use crate::filter::{butterworth_bandpass, SosFilter};
 use crate::histogram::{self, HistogramConfig};
 use crate::peaks::{self, PeakAnalysis, PeakConfig};
 
@@ -476,6 +476,62 @@ pub fn analyse_band(
     stages: &RescoreStages,
     false_alarm_probability: f64,
 ) -> Result<PeakAnalysis, DiagnoseError> {
+    let filter = band_filter(accel, sample_rate_hz, band_hz, stages)?;
+    let filtered = filter.filtfilt(accel)?;
+    analyse_filtered(
+        &filtered,
+        sample_rate_hz,
+        band_hz,
+        stages,
+        false_alarm_probability,
+    )
+}
+
+/// [`analyse_band`] in two bands, with the two band-passes run together
+/// ([`SosFilter::filtfilt_pair_into`], the same result as one at a time, faster).
+fn analyse_band_pair(
+    accel: &[f64],
+    sample_rate_hz: f64,
+    bands_hz: [[f64; 2]; 2],
+    stages: &RescoreStages,
+    false_alarm_probability: f64,
+) -> [Result<PeakAnalysis, DiagnoseError>; 2] {
+    let filters = bands_hz.map(|b| band_filter(accel, sample_rate_hz, b, stages));
+    let one = |k: usize| {
+        analyse_band(
+            accel,
+            sample_rate_hz,
+            bands_hz[k],
+            stages,
+            false_alarm_probability,
+        )
+    };
+    let (Ok(f0), Ok(f1)) = (&filters[0], &filters[1]) else {
+        return [one(0), one(1)];
+    };
+    let mut y0 = vec![0.0; accel.len()];
+    let mut y1 = vec![0.0; accel.len()];
+    if SosFilter::filtfilt_pair_into([f0, f1], [accel, accel], [&mut y0, &mut y1]).is_err() {
+        return [one(0), one(1)];
+    }
+    [(y0, 0), (y1, 1)].map(|(y, k)| {
+        analyse_filtered(
+            &y,
+            sample_rate_hz,
+            bands_hz[k],
+            stages,
+            false_alarm_probability,
+        )
+    })
+}
+
+/// The band-pass of one band, checked against the record's length and the shaft's.
+fn band_filter(
+    accel: &[f64],
+    sample_rate_hz: f64,
+    band_hz: [f64; 2],
+    stages: &RescoreStages,
+) -> Result<SosFilter, DiagnoseError> {
     let filter = butterworth_bandpass(stages.filter_order, band_hz[0], band_hz[1], sample_rate_hz)?;
     if accel.len() < filter.min_len() {
         return Err(DiagnoseError::TooShort {
@@ -483,19 +539,31 @@ pub fn analyse_band(
             needed: filter.min_len(),
         });
     }
-    let shaft = stages.shaft;
-    let n = shaft.direction.len();
+    let n = stages.shaft.direction.len();
     if n != accel.len() {
         return Err(DiagnoseError::LengthMismatch {
             accel: accel.len(),
             angle: n,
         });
     }
+    Ok(filter)
+}
+
+/// Amplitude, histogram and peak finding of a signal band-passed to `band_hz`.
+fn analyse_filtered(
+    filtered: &[f64],
+    sample_rate_hz: f64,
+    band_hz: [f64; 2],
+    stages: &RescoreStages,
+    false_alarm_probability: f64,
+) -> Result<PeakAnalysis, DiagnoseError> {
+    let shaft = stages.shaft;
+    let n = shaft.direction.len();
     let guard = end_guard_samples(band_hz[0], sample_rate_hz, n);
     let mut direction = shaft.direction.clone();
     direction[..guard].fill(Direction::Dwell);
     direction[n - guard..].fill(Direction::Dwell);
-    let amp = amplitude(&filter.filtfilt(accel)?, stages.amplitude);
+    let amp = amplitude(filtered, stages.amplitude);
     let hist = histogram::build(
         &shaft.angle_deg,
         &amp,
@@ -579,11 +647,29 @@ pub fn select_band(
 
     let alpha = stages.peaks.false_alarm_probability / picked.len() as f64;
     let mut last_error = None;
-    for &i in &picked {
-        let c = candidates[i];
-        match analyse_band(accel, sample_rate_hz, [c.lo_hz, c.hi_hz], stages, alpha) {
-            Ok(p) => candidates[i].evidence = Some(evidence(&p)),
-            Err(e) => last_error = Some(e),
+    for pair in picked.chunks(2) {
+        let band = |i: usize| [candidates[i].lo_hz, candidates[i].hi_hz];
+        let results = match *pair {
+            [i, j] => {
+                let [a, b] =
+                    analyse_band_pair(accel, sample_rate_hz, [band(i), band(j)], stages, alpha);
+                vec![(i, a), (j, b)]
+            }
+            _ => pair
+                .iter()
+                .map(|&i| {
+                    (
+                        i,
+                        analyse_band(accel, sample_rate_hz, band(i), stages, alpha),
+                    )
+                })
+                .collect(),
+        };
+        for (i, r) in results {
+            match r {
+                Ok(p) => candidates[i].evidence = Some(evidence(&p)),
+                Err(e) => last_error = Some(e),
+            }
         }
     }
     let mut rescored: Vec<usize> = picked

@@ -351,6 +351,79 @@ impl SosFilter {
         Ok(())
     }
 
+    /// [`SosFilter::filtfilt_into`] of two signals at once, in lockstep: `filters[l]` filters
+    /// `x[l]` into `out[l]`. The two filters must have the same number of sections and the two
+    /// signals the same length. The result is bit for bit that of two calls of
+    /// [`SosFilter::filtfilt_into`] (same operations in the same order), but each step
+    /// advances two independent recursions, which the CPU overlaps: one recursion is bound by
+    /// the latency of its multiply–add chain, not by arithmetic throughput (see the module
+    /// docs for the figures).
+    ///
+    /// # Errors
+    ///
+    /// As [`SosFilter::filtfilt_into`]; [`DiagnoseError::Setting`] for filters of different
+    /// section counts or signals of different lengths.
+    pub fn filtfilt_pair_into(
+        filters: [&SosFilter; 2],
+        x: [&[f64]; 2],
+        out: [&mut [f64]; 2],
+    ) -> Result<(), DiagnoseError> {
+        let [f0, f1] = filters;
+        let n = x[0].len();
+        if f0.sections.len() != f1.sections.len() || f0.pad_len != f1.pad_len || x[1].len() != n {
+            return Err(DiagnoseError::Setting {
+                name: "filter pair",
+                value: format!(
+                    "{} and {} sections, {} and {} samples",
+                    f0.sections.len(),
+                    f1.sections.len(),
+                    n,
+                    x[1].len()
+                ),
+                expected: "two filters of the same order and two signals of the same length",
+            });
+        }
+        for (f, o) in [f0, f1].into_iter().zip(out.iter()) {
+            if n < f.min_len() {
+                return Err(DiagnoseError::TooShort {
+                    samples: n,
+                    needed: f.min_len(),
+                });
+            }
+            if o.len() != n {
+                return Err(DiagnoseError::Setting {
+                    name: "out.len()",
+                    value: o.len().to_string(),
+                    expected: "an output buffer as long as the input",
+                });
+            }
+        }
+        let pad = f0.pad_len;
+        let [out0, out1] = out;
+        // The same odd extension and initial states as `filtfilt_into`, per lane.
+        let ext = |x: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            (
+                (0..pad).map(|k| 2.0 * x[0] - x[pad - k]).collect(),
+                (0..pad).map(|k| 2.0 * x[n - 1] - x[n - 2 - k]).collect(),
+            )
+        };
+        let (mut left0, mut right0) = ext(x[0]);
+        let (mut left1, mut right1) = ext(x[1]);
+        let first = |left: &[f64], x: &[f64]| if pad > 0 { left[0] } else { x[0] };
+        let mut lanes = PairCascade::new([f0, f1], [first(&left0, x[0]), first(&left1, x[1])]);
+        lanes.run(&mut left0, &mut left1, false);
+        out0.copy_from_slice(x[0]);
+        out1.copy_from_slice(x[1]);
+        lanes.run(out0, out1, false);
+        lanes.run(&mut right0, &mut right1, false);
+
+        let last = |right: &[f64], o: &[f64]| if pad > 0 { right[pad - 1] } else { o[n - 1] };
+        let mut lanes = PairCascade::new([f0, f1], [last(&right0, out0), last(&right1, out1)]);
+        lanes.run(&mut right0, &mut right1, true);
+        lanes.run(out0, out1, true);
+        Ok(())
+    }
+
     fn states(&self) -> Vec<Section> {
         self.sections
             .iter()
@@ -431,6 +504,7 @@ pub struct ZeroPhaseStream {
     filter: SosFilter,
     window: crate::stream::OverlapBuffer,
     out: Vec<f64>,
+    out_pair: Vec<f64>,
 }
 
 impl ZeroPhaseStream {
@@ -443,6 +517,7 @@ impl ZeroPhaseStream {
             filter,
             window: crate::stream::OverlapBuffer::new(core, overlap),
             out: Vec::new(),
+            out_pair: Vec::new(),
         }
     }
 
@@ -466,8 +541,31 @@ impl ZeroPhaseStream {
         self.drain(true, out)
     }
 
+    /// Filters the windows that are ready, two at a time
+    /// ([`SosFilter::filtfilt_pair_into`], the same result as one at a time, faster): before
+    /// the end of the stream a window waits for the next one, so at most two cores are held.
     fn drain(&mut self, eof: bool, out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
         while let Some(w) = self.window.next_window(eof) {
+            let next = self.window.following(&w, eof);
+            if let Some(v) = next.filter(|v| v.len == w.len) {
+                let (x, y) = (self.window.slice(&w), self.window.slice(&v));
+                self.out.resize(x.len(), 0.0);
+                self.out_pair.resize(y.len(), 0.0);
+                SosFilter::filtfilt_pair_into(
+                    [&self.filter, &self.filter],
+                    [x, y],
+                    [&mut self.out, &mut self.out_pair],
+                )?;
+                out.extend_from_slice(&self.out[w.core_offset..w.core_offset + w.core_len]);
+                out.extend_from_slice(&self.out_pair[v.core_offset..v.core_offset + v.core_len]);
+                self.window.consume(&v);
+                continue;
+            }
+            // Alone: the first window (clipped at the record's start, so shorter than the
+            // rest), the last ones, or one whose partner is not complete yet.
+            if next.is_none() && !eof && w.start > 0 {
+                break;
+            }
             let x = self.window.slice(&w);
             self.out.resize(x.len(), 0.0);
             self.filter.filtfilt_into(x, &mut self.out)?;
@@ -555,6 +653,109 @@ where
             y = s.run(y);
         }
         *v = y;
+    }
+}
+
+/// Two cascades with the same number of sections run in lockstep, one per lane, each section
+/// the direct-form-II-transposed step of the `biquad` crate written out with the same
+/// operations in the same order (so the results are identical to [`run_cascade`]'s).
+struct PairCascade {
+    /// Per section: `[b0, b1, b2, a1, a2]`, each as `[lane 0, lane 1]` (lane-minor, so the
+    /// two lanes' operations sit side by side and compile to two-wide vector instructions).
+    coefficients: Vec<[[f64; 2]; 5]>,
+    /// Per section: `[s1, s2]`, each as `[lane 0, lane 1]`.
+    state: Vec<[[f64; 2]; 2]>,
+}
+
+impl PairCascade {
+    /// The cascades in the steady state of a step of height `x0[l]` (as `states_scaled`).
+    fn new(filters: [&SosFilter; 2], x0: [f64; 2]) -> Self {
+        let n = filters[0].sections.len();
+        let coefficients = (0..n)
+            .map(|k| {
+                let (s, t) = (filters[0].sections[k], filters[1].sections[k]);
+                [0, 1, 2, 4, 5].map(|j| [s[j], t[j]])
+            })
+            .collect();
+        let state = (0..n)
+            .map(|k| {
+                let (z, w) = (filters[0].zi[k], filters[1].zi[k]);
+                [[z[0] * x0[0], w[0] * x0[1]], [z[1] * x0[0], w[1] * x0[1]]]
+            })
+            .collect();
+        Self {
+            coefficients,
+            state,
+        }
+    }
+
+    /// Filters `a` (lane 0) and `b` (lane 1), of equal length, in place, backwards when
+    /// `reverse`.
+    fn run(&mut self, a: &mut [f64], b: &mut [f64], reverse: bool) {
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match self.coefficients.len() {
+                    $($n => self.run_fixed::<$n>(a, b, reverse),)*
+                    _ => self.run_dynamic(a, b, reverse),
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7 8 9 10)
+    }
+
+    /// One sample of both lanes through one section: the `biquad` crate's
+    /// `DirectForm2Transposed::run`, operation for operation.
+    #[inline(always)]
+    fn section(c: &[[f64; 2]; 5], st: &mut [[f64; 2]; 2], x: [f64; 2]) -> [f64; 2] {
+        let [b0, b1, b2, a1, a2] = *c;
+        let [s1, s2] = *st;
+        let out = [s1[0] + b0[0] * x[0], s1[1] + b0[1] * x[1]];
+        st[0] = [
+            s2[0] + b1[0] * x[0] - a1[0] * out[0],
+            s2[1] + b1[1] * x[1] - a1[1] * out[1],
+        ];
+        st[1] = [b2[0] * x[0] - a2[0] * out[0], b2[1] * x[1] - a2[1] * out[1]];
+        out
+    }
+
+    fn run_fixed<const N: usize>(&mut self, a: &mut [f64], b: &mut [f64], reverse: bool) {
+        let c: [[[f64; 2]; 5]; N] = self.coefficients[..]
+            .try_into()
+            .expect("caller matched the length");
+        let mut st: [[[f64; 2]; 2]; N] = self.state[..]
+            .try_into()
+            .expect("caller matched the length");
+        let step = |va: &mut f64, vb: &mut f64, st: &mut [[[f64; 2]; 2]; N]| {
+            let mut x = [*va, *vb];
+            for k in 0..N {
+                x = Self::section(&c[k], &mut st[k], x);
+            }
+            *va = x[0];
+            *vb = x[1];
+        };
+        if reverse {
+            for (va, vb) in a.iter_mut().rev().zip(b.iter_mut().rev()) {
+                step(va, vb, &mut st);
+            }
+        } else {
+            for (va, vb) in a.iter_mut().zip(b.iter_mut()) {
+                step(va, vb, &mut st);
+            }
+        }
+        self.state.copy_from_slice(&st);
+    }
+
+    fn run_dynamic(&mut self, a: &mut [f64], b: &mut [f64], reverse: bool) {
+        let n = a.len().min(b.len());
+        for i in 0..n {
+            let j = if reverse { n - 1 - i } else { i };
+            let mut x = [a[j], b[j]];
+            for (c, st) in self.coefficients.iter().zip(self.state.iter_mut()) {
+                x = Self::section(c, st, x);
+            }
+            a[j] = x[0];
+            b[j] = x[1];
+        }
     }
 }
 
@@ -1299,6 +1500,34 @@ mod tests {
     /// uneven pieces, for a wide and a narrow band and a high order: every sample agrees to
     /// 1e-9 of the output's peak (the chunk edges, where the transient was cut off at 1e-12,
     /// and the record's ends, which both filter alike).
+    #[test]
+    fn filtfilt_pair_is_two_filtfilts_bit_for_bit() {
+        for order in [1, 4, 10] {
+            let f0 = butterworth_bandpass(order, 1000.0, 3000.0, 20_000.0).unwrap();
+            let f1 = butterworth_bandpass(order, 4000.0, 4400.0, 20_000.0).unwrap();
+            let (x0, x1) = (noise(5000, 1), noise(5000, 2));
+            let (mut y0, mut y1) = (vec![0.0; 5000], vec![0.0; 5000]);
+            SosFilter::filtfilt_pair_into([&f0, &f1], [&x0, &x1], [&mut y0, &mut y1]).unwrap();
+            assert_eq!(y0, f0.filtfilt(&x0).unwrap(), "order {order}");
+            assert_eq!(y1, f1.filtfilt(&x1).unwrap(), "order {order}");
+        }
+        let f = butterworth_bandpass(4, 1000.0, 3000.0, 20_000.0).unwrap();
+        let g = butterworth_bandpass(3, 1000.0, 3000.0, 20_000.0).unwrap();
+        let x = noise(100, 3);
+        let (mut a, mut b) = (vec![0.0; 100], vec![0.0; 100]);
+        assert!(SosFilter::filtfilt_pair_into([&f, &g], [&x, &x], [&mut a, &mut b]).is_err());
+        let mut c = vec![0.0; 99];
+        assert!(SosFilter::filtfilt_pair_into([&f, &f], [&x, &x[1..]], [&mut a, &mut c]).is_err());
+        assert!(matches!(
+            SosFilter::filtfilt_pair_into(
+                [&f, &f],
+                [&x[..10], &x[..10]],
+                [&mut a[..10], &mut b[..10]]
+            ),
+            Err(DiagnoseError::TooShort { .. })
+        ));
+    }
+
     #[test]
     fn zero_phase_stream_matches_whole_record_filtfilt() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);

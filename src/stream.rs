@@ -147,12 +147,23 @@ impl OverlapBuffer {
     /// The next window whose core can be computed: one with its full right context, or, at
     /// the end of the stream (`eof`), the rest.
     pub fn next_window(&self, eof: bool) -> Option<Window> {
+        self.window_from(self.written, eof)
+    }
+
+    /// The window after `w` (before `w` is consumed), if it can be computed already; both
+    /// can then be processed together, and [`OverlapBuffer::consume`] of the second marks
+    /// both done.
+    pub fn following(&self, w: &Window, eof: bool) -> Option<Window> {
+        self.window_from(w.start + w.core_offset + w.core_len, eof)
+    }
+
+    fn window_from(&self, written: usize, eof: bool) -> Option<Window> {
         let total = self.buf_start + self.buf.len();
-        if self.written >= total {
+        if written >= total {
             return None;
         }
-        let start = self.written.saturating_sub(self.margin);
-        let core_end = self.written + self.core;
+        let start = written.saturating_sub(self.margin);
+        let core_end = written + self.core;
         let end = if core_end + self.margin <= total {
             core_end + self.margin
         } else if eof {
@@ -163,8 +174,8 @@ impl OverlapBuffer {
         Some(Window {
             start,
             len: end - start,
-            core_offset: self.written - start,
-            core_len: core_end.min(total) - self.written,
+            core_offset: written - start,
+            core_len: core_end.min(total) - written,
         })
     }
 
