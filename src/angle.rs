@@ -228,13 +228,27 @@ pub fn centred_moving_average(x: &[f64], h: usize) -> Vec<f64> {
         s += v - x0;
         prefix.push(s);
     }
-    (0..n)
-        .map(|i| {
-            let k = h.min(i).min(n - 1 - i);
-            let (lo, hi) = (i - k, i + k + 1);
-            x0 + (prefix[hi] - prefix[lo]) / (hi - lo) as f64
-        })
-        .collect()
+    let at = |i: usize| {
+        let k = h.min(i).min(n - 1 - i);
+        let (lo, hi) = (i - k, i + k + 1);
+        x0 + (prefix[hi] - prefix[lo]) / (hi - lo) as f64
+    };
+    // The interior, where the window is full, in a loop without the end cases (the same
+    // arithmetic, but one the compiler can vectorise).
+    let (a, b) = (h.min(n), n.saturating_sub(h).max(h.min(n)));
+    let mut out = Vec::with_capacity(n);
+    out.extend((0..a).map(at));
+    let width = (2 * h + 1) as f64;
+    if b > a {
+        out.extend(
+            prefix[a + h + 1..b + h + 1]
+                .iter()
+                .zip(&prefix[a - h..b - h])
+                .map(|(&hi, &lo)| x0 + (hi - lo) / width),
+        );
+    }
+    out.extend((b..n).map(at));
+    out
 }
 
 /// Runs the angle stage on a calibrated angle.
@@ -542,12 +556,23 @@ mod tests {
         let x: Vec<f64> = (0..300)
             .map(|i| ((i * 37 % 101) as f64).sin() * 3.0)
             .collect();
-        let h = 7;
-        let fast = centred_moving_average(&x, h);
-        for i in 0..x.len() {
-            let k = h.min(i).min(x.len() - 1 - i);
-            let slow: f64 = x[i - k..=i + k].iter().sum::<f64>() / (2 * k + 1) as f64;
-            assert!((fast[i] - slow).abs() < 1e-10);
+        for (n, h) in [
+            (300, 7),
+            (15, 7),
+            (14, 7),
+            (10, 7),
+            (3, 5),
+            (300, 1),
+            (300, 149),
+        ] {
+            let x = &x[..n];
+            let fast = centred_moving_average(x, h);
+            assert_eq!(fast.len(), n);
+            for i in 0..n {
+                let k = h.min(i).min(n - 1 - i);
+                let slow: f64 = x[i - k..=i + k].iter().sum::<f64>() / (2 * k + 1) as f64;
+                assert!((fast[i] - slow).abs() < 1e-10, "n {n} h {h} i {i}");
+            }
         }
     }
 

@@ -246,14 +246,19 @@ pub fn median_samples_per_band_pass(
     .validate()?;
     let inv_w = 1.0 / bin_width_deg;
     let n = angle_deg.len().min(direction.len());
-    let moving = || (0..n).filter(|&i| direction[i] != Direction::Dwell);
-    let Some(lo) = moving().map(|i| band_index(angle_deg[i], inv_w)).min() else {
+    // The band index does not decrease with the angle, so the extreme bands are those of the
+    // extreme angles: one pass over the samples, without a band index per sample.
+    let (mut a_lo, mut a_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (&a, &d) in angle_deg[..n].iter().zip(&direction[..n]) {
+        if d != Direction::Dwell {
+            a_lo = a_lo.min(a);
+            a_hi = a_hi.max(a);
+        }
+    }
+    if a_lo > a_hi {
         return Ok(1.0);
-    };
-    let hi = moving()
-        .map(|i| band_index(angle_deg[i], inv_w))
-        .max()
-        .unwrap_or(lo);
+    }
+    let (lo, hi) = (band_index(a_lo, inv_w), band_index(a_hi, inv_w));
     let mut n_in = vec![0u64; (hi - lo + 1) as usize];
     let mut touched: Vec<usize> = Vec::new();
     let mut per_pass: Vec<f64> = Vec::new();

@@ -31,7 +31,7 @@
 //!    same function as the in-memory diagnosis.
 //!
 //! The median speed in the motion summary is taken from a histogram of |speed| in bins of
-//! 0.1 % (relative), so it is exact to 0.05 %.
+//! 2⁻¹⁰ ≈ 0.1 % (relative, read off the numbers' bits), so it is exact to 0.05 %.
 //!
 //! # Memory
 //! The prefix (two `f64` per sample: 32 MiB by default) plus the band search on it, then a
@@ -61,8 +61,6 @@
 //! let streamed = s.finish().unwrap();
 //! assert_eq!(streamed.verdict, diagnose(&rec, &cfg).unwrap().verdict);
 //! ```
-
-use std::collections::VecDeque;
 
 use crate::amplitude::AmplitudeStream;
 use crate::angle::{self, classify, Direction, PassTracker, SmoothedAngleStream, Unwrapper};
@@ -195,17 +193,27 @@ impl OverlapBuffer {
     }
 }
 
-/// The median of positive numbers from a histogram in log-spaced bins of 0.1 %: constant
-/// memory, exact to half a bin.
+/// The median of positive numbers from a histogram in log-spaced bins of 2⁻¹⁰ (0.098 %):
+/// constant memory, exact to half a bin (0.049 %). A number's bin is read off its bits, the
+/// exponent and the top 10 bits of the mantissa, which order positive doubles as their values
+/// do, so no logarithm is taken per sample.
 #[derive(Debug, Clone)]
 struct LogMedian {
     counts: Vec<u64>,
     total: u64,
 }
 
-const LOG_MEDIAN_MIN: f64 = 1e-9;
-const LOG_MEDIAN_STEP: f64 = 0.001;
-const LOG_MEDIAN_BINS: usize = 48_000;
+/// Mantissa bits kept in a [`LogMedian`] bin index.
+const LOG_MEDIAN_MANTISSA_BITS: u32 = 10;
+/// Smallest and largest binary exponent binned (2⁻³⁰ ≈ 10⁻⁹, 2⁴⁰ ≈ 10¹²); numbers outside
+/// go into the end bins.
+const LOG_MEDIAN_MIN_EXP: i64 = -30;
+const LOG_MEDIAN_MAX_EXP: i64 = 40;
+const LOG_MEDIAN_BINS: usize =
+    ((LOG_MEDIAN_MAX_EXP - LOG_MEDIAN_MIN_EXP) as usize) << LOG_MEDIAN_MANTISSA_BITS;
+const LOG_MEDIAN_SHIFT: u32 = 52 - LOG_MEDIAN_MANTISSA_BITS;
+/// The bits, shifted, of the smallest binned number 2^LOG_MEDIAN_MIN_EXP.
+const LOG_MEDIAN_FIRST: i64 = (LOG_MEDIAN_MIN_EXP + 1023) << LOG_MEDIAN_MANTISSA_BITS;
 
 impl LogMedian {
     fn new() -> Self {
@@ -217,8 +225,9 @@ impl LogMedian {
 
     #[inline]
     fn push(&mut self, v: f64) {
-        let k = ((v / LOG_MEDIAN_MIN).ln() / LOG_MEDIAN_STEP).max(0.0) as usize;
-        self.counts[k.min(LOG_MEDIAN_BINS - 1)] += 1;
+        // Positive doubles (and +0) order as their bits; negatives are not pushed.
+        let k = (v.abs().to_bits() >> LOG_MEDIAN_SHIFT) as i64 - LOG_MEDIAN_FIRST;
+        self.counts[k.clamp(0, LOG_MEDIAN_BINS as i64 - 1) as usize] += 1;
         self.total += 1;
     }
 
@@ -232,7 +241,10 @@ impl LogMedian {
         for (k, &c) in self.counts.iter().enumerate() {
             seen += c;
             if seen > rank {
-                return LOG_MEDIAN_MIN * ((k as f64 + 0.5) * LOG_MEDIAN_STEP).exp();
+                let edge = |k: usize| {
+                    f64::from_bits(((k as i64 + LOG_MEDIAN_FIRST) as u64) << LOG_MEDIAN_SHIFT)
+                };
+                return 0.5 * (edge(k) + edge(k + 1));
             }
         }
         0.0
@@ -262,10 +274,9 @@ struct Running {
     guard_start: usize,
     guard_end_max: usize,
     filtered: Vec<f64>,
+    /// Amplitudes and (smoothed angle, speed) from sample `next` on, waiting for each other.
     amp_out: Vec<f64>,
     angle_out: Vec<(f64, f64)>,
-    amp_queue: VecDeque<f64>,
-    angle_queue: VecDeque<(f64, f64)>,
     /// Index of the next sample to go into the histogram.
     next: usize,
     dwell: usize,
@@ -478,8 +489,6 @@ impl StreamDiagnoser {
             angle_out: Vec::new(),
             moving: (Vec::new(), Vec::new(), Vec::new()),
             moving_pass: 0,
-            amp_queue: VecDeque::new(),
-            angle_queue: VecDeque::new(),
             next: 0,
             dwell: 0,
             range: [f64::INFINITY, f64::NEG_INFINITY],
@@ -508,19 +517,17 @@ impl StreamDiagnoser {
         } else {
             run.filter.push(accel, &mut run.filtered)?;
         }
-        run.amp_out.clear();
+        // `amp_out` and `angle_out` hold the stages' outputs from sample `next` on; the two
+        // stages run ahead of each other by different amounts.
         run.amplitude.push(&run.filtered, &mut run.amp_out);
         if eof {
             run.amplitude.finish(&mut run.amp_out);
         }
-        run.amp_queue.extend(run.amp_out.iter().copied());
-        run.angle_out.clear();
         if eof {
             run.angle.finish(&mut run.angle_out);
         } else {
             run.angle.push(unwrapped, &mut run.angle_out);
         }
-        run.angle_queue.extend(run.angle_out.iter().copied());
 
         // Samples in the last guard are only known once the length is; hold them back.
         let (limit, guard_end) = if eof {
@@ -529,12 +536,12 @@ impl StreamDiagnoser {
         } else {
             (n_total.saturating_sub(run.guard_end_max), run.guard_end_max)
         };
-        let ready = run.amp_queue.len().min(run.angle_queue.len());
+        let ready = run.amp_out.len().min(run.angle_out.len());
         let count = ready.min(limit.saturating_sub(run.next));
-        for _ in 0..count {
+        let amps = std::mem::take(&mut run.amp_out);
+        let angles = std::mem::take(&mut run.angle_out);
+        for (&amp, &(angle_deg, speed)) in amps[..count].iter().zip(&angles[..count]) {
             let i = run.next;
-            let amp = run.amp_queue.pop_front().expect("counted");
-            let (angle_deg, speed) = run.angle_queue.pop_front().expect("counted");
             let dir = classify(speed, run.threshold_deg_s);
             let (pass, done) = run.passes.push(i, dir, angle_deg);
             if let Some(p) = done {
@@ -564,6 +571,10 @@ impl StreamDiagnoser {
             run.moving.2.push(dir);
             run.next += 1;
         }
+        run.amp_out = amps;
+        run.amp_out.drain(..count);
+        run.angle_out = angles;
+        run.angle_out.drain(..count);
         run.flush_moving()?;
         if eof {
             if let Some(p) = run.passes.finish() {
@@ -634,6 +645,36 @@ mod tests {
             shaft_angle_deg,
         };
         (rec, cfg)
+    }
+
+    #[test]
+    fn log_median_is_the_exact_median_to_half_a_bin() {
+        let mut rng = crate::testutil::uniform_lcg(3);
+        for (n, decades) in [
+            (1, 1.0),
+            (2, 1.0),
+            (1001, 0.01),
+            (20_000, 6.0),
+            (4096, 12.0),
+        ] {
+            let v: Vec<f64> = (0..n)
+                .map(|_| 10f64.powf(decades * (rng() - 0.5)) * 37.0)
+                .collect();
+            let mut m = LogMedian::new();
+            for &x in &v {
+                m.push(x);
+            }
+            let mut sorted = v.clone();
+            sorted.sort_by(f64::total_cmp);
+            let exact = sorted[n / 2];
+            let rel = (m.median() - exact).abs() / exact;
+            assert!(
+                rel <= 0.5 / 1024.0 * 1.0001,
+                "n {n}: {} vs {exact}",
+                m.median()
+            );
+        }
+        assert_eq!(LogMedian::new().median(), 0.0);
     }
 
     #[test]
