@@ -255,7 +255,7 @@ impl ConsistencyAccumulator {
             if d == Direction::Dwell || !a.is_finite() || !x.is_finite() {
                 continue;
             }
-            cells.add((a * inv_w).floor() as i64, x * x);
+            cells.add(crate::histogram::floor_to_i64(a * inv_w), x * x);
         }
         Ok(())
     }

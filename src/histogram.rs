@@ -216,12 +216,17 @@ pub fn build(
 /// The band index of an angle: band `k` covers `[k·w, (k+1)·w)`.
 #[inline]
 fn band_index(angle_deg: f64, inv_w: f64) -> i64 {
-    // floor() by truncation: the baseline x86-64 target has no rounding instruction, and the
-    // libm call showed in profiles of the streaming diagnosis.
-    let x = angle_deg * inv_w;
+    floor_to_i64(angle_deg * inv_w)
+}
+
+/// `x.floor() as i64`, by truncation: the baseline x86-64 target has no rounding instruction,
+/// and the libm call showed in profiles of the streaming diagnosis. The same value for every
+/// `x`, saturating at the ends of the `i64` range as the cast does (NaN gives 0).
+#[inline]
+pub(crate) fn floor_to_i64(x: f64) -> i64 {
     let t = x as i64;
     if (t as f64) > x {
-        t - 1
+        t.saturating_sub(1)
     } else {
         t
     }
@@ -875,6 +880,31 @@ mod tests {
         };
         let h = build(&angle, &amp, &dir, &passes, &cfg).unwrap();
         assert!((h.mean[0] - ((1.0 + 25.0 + 9.0 + 1.0) / 4.0f64).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn floor_by_truncation_is_floor() {
+        for x in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999,
+            -2.999,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            1e30,
+            -1e30,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ] {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
     }
 
     #[test]

@@ -204,7 +204,7 @@ impl OrderAccumulator {
             if !(a.is_finite() && e.is_finite()) {
                 continue;
             }
-            let b = (a / self.step_deg).floor() as i64;
+            let b = crate::histogram::floor_to_i64(a / self.step_deg);
             let Some(cur) = self.step else {
                 self.step = Some(b);
                 self.step_sum = e;
