@@ -251,34 +251,41 @@ pub fn median_samples_per_band_pass(
     .validate()?;
     let inv_w = 1.0 / bin_width_deg;
     let n = angle_deg.len().min(direction.len());
-    // The band index does not decrease with the angle, so the extreme bands are those of the
-    // extreme angles: one pass over the samples, without a band index per sample.
-    let (mut a_lo, mut a_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for (&a, &d) in angle_deg[..n].iter().zip(&direction[..n]) {
-        if d != Direction::Dwell {
-            a_lo = a_lo.min(a);
-            a_hi = a_hi.max(a);
-        }
-    }
-    if a_lo > a_hi {
-        return Ok(1.0);
-    }
-    let (lo, hi) = (band_index(a_lo, inv_w), band_index(a_hi, inv_w));
-    let mut n_in = vec![0u64; (hi - lo + 1) as usize];
-    let mut touched: Vec<usize> = Vec::new();
+    // Counts per band, over the bands seen so far (grown as needed, so the samples are read
+    // once: the record may be far larger than the cache); `touched` holds band numbers, which
+    // growing to the left does not move.
+    let mut base = 0i64;
+    let mut n_in: Vec<u64> = Vec::new();
+    let mut touched: Vec<i64> = Vec::new();
     let mut per_pass: Vec<f64> = Vec::new();
     for p in passes {
         let end = p.end.min(n);
-        for i in p.start.min(end)..end {
-            if direction[i] != Direction::Dwell {
-                let k = (band_index(angle_deg[i], inv_w) - lo) as usize;
-                if n_in[k] == 0 {
-                    touched.push(k);
-                }
-                n_in[k] += 1;
+        let start = p.start.min(end);
+        for (&a, &d) in angle_deg[start..end].iter().zip(&direction[start..end]) {
+            if d == Direction::Dwell {
+                continue;
             }
+            let band = band_index(a, inv_w);
+            if n_in.is_empty() {
+                base = band;
+                n_in.resize(16, 0);
+            }
+            if band < base {
+                let extra = ((base - band) as usize).max(n_in.len());
+                n_in.splice(0..0, std::iter::repeat_n(0, extra));
+                base -= extra as i64;
+            }
+            let k = (band - base) as usize;
+            if k >= n_in.len() {
+                n_in.resize((k + 1).max(2 * n_in.len()), 0);
+            }
+            if n_in[k] == 0 {
+                touched.push(band);
+            }
+            n_in[k] += 1;
         }
-        for &k in &touched {
+        for &band in &touched {
+            let k = (band - base) as usize;
             per_pass.push(n_in[k] as f64);
             n_in[k] = 0;
         }
