@@ -272,7 +272,7 @@ pub fn median_samples_per_band_pass(
             }
             if band < base {
                 let extra = ((base - band) as usize).max(n_in.len());
-                n_in.splice(0..0, std::iter::repeat_n(0, extra));
+                n_in.splice(0..0, std::iter::repeat(0).take(extra));
                 base -= extra as i64;
             }
             let k = (band - base) as usize;
