@@ -139,6 +139,24 @@ pub fn amplitude(x: &[f64], kind: AmplitudeKind) -> Vec<f64> {
     }
 }
 
+/// [`amplitude`] written over its input, bit for bit the same values, without a second
+/// record-long buffer (the band search holds two band-passed records at once).
+pub fn amplitude_in_place(x: &mut [f64], kind: AmplitudeKind) {
+    match kind {
+        AmplitudeKind::Abs => x.iter_mut().for_each(|v| *v = v.abs()),
+        AmplitudeKind::Envelope => {
+            if x.len() <= EnvelopeConfig::default().block_len {
+                let out = envelope(x);
+                x.copy_from_slice(&out);
+                return;
+            }
+            EnvelopeDetector::new(EnvelopeConfig::default())
+                .expect("the default envelope configuration is valid")
+                .envelope_in_place(x);
+        }
+    }
+}
+
 /// Block settings of the Hilbert envelope.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EnvelopeConfig {
@@ -264,6 +282,57 @@ impl EnvelopeDetector {
         self.hilbert_into(x, out)?;
         magnitude_in_place(x, out);
         Ok(())
+    }
+
+    /// [`EnvelopeDetector::envelope_into`] written over `x`: the same blocks and arithmetic,
+    /// with the original samples a later block still needs kept aside (one block's worth).
+    fn envelope_in_place(&mut self, x: &mut [f64]) {
+        let n = x.len();
+        let block_len = self.config.block_len;
+        if n <= block_len {
+            let mut out = vec![0.0; n];
+            hilbert_whole(x, &mut out);
+            magnitude_in_place(x, &mut out);
+            x.copy_from_slice(&out);
+            return;
+        }
+        let margin = self.config.overlap;
+        let mean = x.iter().sum::<f64>() / n as f64;
+        // Original samples [saved_start, written), already overwritten in `x`.
+        let mut saved: Vec<f64> = Vec::with_capacity(block_len);
+        let mut saved_start = 0;
+        let mut written = 0;
+        while written < n {
+            let start = written.saturating_sub(margin).min(n - block_len);
+            let end = start + block_len;
+            let keep_end = if end < n { end - margin } else { n };
+            for (i, b) in (start..end).zip(self.block.iter_mut()) {
+                let v = if i < written {
+                    saved[i - saved_start]
+                } else {
+                    x[i]
+                };
+                *b = v - mean;
+            }
+            self.taper_and_transform(start > 0, end < n);
+            // Keep the originals of the block's end for the next block, then overwrite.
+            let keep_from = keep_end.saturating_sub(block_len);
+            let mut next_saved = Vec::with_capacity(block_len);
+            for i in keep_from..keep_end {
+                next_saved.push(if i < written {
+                    saved[i - saved_start]
+                } else {
+                    x[i]
+                });
+            }
+            for i in written..keep_end {
+                let (v, h) = (x[i], self.transformed[i - start]);
+                x[i] = (v * v + h * h).sqrt();
+            }
+            saved = next_saved;
+            saved_start = keep_from;
+            written = keep_end;
+        }
     }
 
     /// Writes the Hilbert transform `H{x}` (the imaginary part of the analytic signal) into
@@ -774,6 +843,18 @@ mod tests {
     /// The streamed envelope against the whole-record detector: exact for a record of one
     /// block, and within 1e-6 of full scale over many blocks (where only the record mean,
     /// taken as zero, differs), pushed in uneven pieces.
+    #[test]
+    fn amplitude_in_place_is_amplitude_bit_for_bit() {
+        for n in [100, 65_536, 65_537, 200_000, 3 * 65_536 - 5000] {
+            let x = band_noise(n, 0.05, 0.2, 64, n as u64);
+            for kind in [AmplitudeKind::Abs, AmplitudeKind::Envelope] {
+                let mut y = x.clone();
+                amplitude_in_place(&mut y, kind);
+                assert!(y == amplitude(&x, kind), "{n} {kind:?}");
+            }
+        }
+    }
+
     #[test]
     fn amplitude_stream_matches_the_whole_record() {
         for (n, tol) in [(30_000, 1e-12), (300_000, 1e-6)] {

@@ -104,7 +104,7 @@ use ndarray::Array2;
 use realfft::RealFftPlanner;
 use serde::Serialize;
 
-use crate::amplitude::{amplitude, AmplitudeKind};
+use crate::amplitude::{amplitude, amplitude_in_place, AmplitudeKind};
 use crate::angle::{Direction, ShaftAngle};
 use crate::diagnose::{end_guard_samples, resolve_band, BandChoice};
 use crate::error::DiagnoseError;
@@ -477,9 +477,9 @@ pub fn analyse_band(
     false_alarm_probability: f64,
 ) -> Result<PeakAnalysis, DiagnoseError> {
     let filter = band_filter(accel, sample_rate_hz, band_hz, stages)?;
-    let filtered = filter.filtfilt(accel)?;
-    analyse_filtered(
-        &filtered,
+    let amp = amplitude(&filter.filtfilt(accel)?, stages.amplitude);
+    analyse_amplitude(
+        &amp,
         sample_rate_hz,
         band_hz,
         stages,
@@ -514,8 +514,10 @@ fn analyse_band_pair(
     if SosFilter::filtfilt_pair_into([f0, f1], [accel, accel], [&mut y0, &mut y1]).is_err() {
         return [one(0), one(1)];
     }
-    [(y0, 0), (y1, 1)].map(|(y, k)| {
-        analyse_filtered(
+    // Each amplitude over its band-passed signal, so two records, not three, are held.
+    [(y0, 0), (y1, 1)].map(|(mut y, k)| {
+        amplitude_in_place(&mut y, stages.amplitude);
+        analyse_amplitude(
             &y,
             sample_rate_hz,
             bands_hz[k],
@@ -549,9 +551,9 @@ fn band_filter(
     Ok(filter)
 }
 
-/// Amplitude, histogram and peak finding of a signal band-passed to `band_hz`.
-fn analyse_filtered(
-    filtered: &[f64],
+/// Histogram and peak finding of the amplitude `amp` of a signal band-passed to `band_hz`.
+fn analyse_amplitude(
+    amp: &[f64],
     sample_rate_hz: f64,
     band_hz: [f64; 2],
     stages: &RescoreStages,
@@ -563,10 +565,9 @@ fn analyse_filtered(
     let mut direction = shaft.direction.clone();
     direction[..guard].fill(Direction::Dwell);
     direction[n - guard..].fill(Direction::Dwell);
-    let amp = amplitude(filtered, stages.amplitude);
     let hist = histogram::build(
         &shaft.angle_deg,
-        &amp,
+        amp,
         &direction,
         &shaft.passes,
         stages.histogram,
