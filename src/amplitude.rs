@@ -325,9 +325,11 @@ impl EnvelopeDetector {
                     x[i]
                 });
             }
-            for i in written..keep_end {
-                let (v, h) = (x[i], self.transformed[i - start]);
-                x[i] = (v * v + h * h).sqrt();
+            for (v, &h) in x[written..keep_end]
+                .iter_mut()
+                .zip(&self.transformed[written - start..keep_end - start])
+            {
+                *v = (*v * *v + h * h).sqrt();
             }
             saved = next_saved;
             saved_start = keep_from;
