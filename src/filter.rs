@@ -43,6 +43,15 @@
 //! 8 sections at 54, 45 and 15 M/s. Only for 2 sections was section-major ahead (160 against
 //! 110 M/s), too small a case to justify a second code path. Nothing allocates per sample.
 //!
+//! One cascade is bound by the arithmetic of its sections' recursions, which a single signal
+//! cannot spread over vector lanes. Two independent signals can: [`SosFilter::filtfilt_pair_into`]
+//! runs two cascades in lockstep with each lane's coefficients and state side by side, so each
+//! step compiles to two-wide vector instructions, with the same operations in the same order
+//! as the `biquad` step (results identical, tested). `benches/filter.rs` on the loaded 2-core
+//! machine (load 6–7): order 4, 92 M samples/s for the pair against 57 M/s for one
+//! `filtfilt`. The zero-phase stream filters its overlapped windows in pairs, and the band
+//! search its candidate bands.
+//!
 //! # Zero-phase filtering
 //!
 //! [`SosFilter::filtfilt`] reproduces SciPy's `sosfiltfilt` with its defaults (Gustafsson's
