@@ -221,7 +221,7 @@ pub fn normal_quantile(p: f64) -> f64 {
 /// used instead.
 ///
 /// The convolutions for one `p` give every `t` up to 12 on the way, so the values for all of
-/// them are computed in one sweep and kept (for the last [`GUMBEL_TABLES_KEPT`] values of `p`):
+/// them are computed in one sweep and kept (for the last 32 values of `p`):
 /// a histogram whose bands hold many different small numbers of terms (a shaft reversing at
 /// nearly every sample) then costs one sweep per `p`, not one per band and call.
 pub fn gumbel_mean_z_quantile(t: u32, p: f64) -> f64 {
