@@ -236,12 +236,17 @@ pub fn build(
 /// The band index of an angle: band `k` covers `[k·w, (k+1)·w)`.
 #[inline]
 fn band_index(angle_deg: f64, inv_w: f64) -> i64 {
-    // floor() by truncation: the baseline x86-64 target has no rounding instruction, and the
-    // libm call showed in profiles of the streaming diagnosis.
-    let x = angle_deg * inv_w;
+    floor_to_i64(angle_deg * inv_w)
+}
+
+/// `x.floor() as i64`, by truncation: the baseline x86-64 target has no rounding instruction,
+/// and the libm call showed in profiles of the streaming diagnosis. The same value for every
+/// `x`, saturating at the ends of the `i64` range as the cast does (NaN gives 0).
+#[inline]
+pub(crate) fn floor_to_i64(x: f64) -> i64 {
     let t = x as i64;
     if (t as f64) > x {
-        t - 1
+        t.saturating_sub(1)
     } else {
         t
     }
@@ -266,29 +271,41 @@ pub fn median_samples_per_band_pass(
     .validate()?;
     let inv_w = 1.0 / bin_width_deg;
     let n = angle_deg.len().min(direction.len());
-    let moving = || (0..n).filter(|&i| direction[i] != Direction::Dwell);
-    let Some(lo) = moving().map(|i| band_index(angle_deg[i], inv_w)).min() else {
-        return Ok(1.0);
-    };
-    let hi = moving()
-        .map(|i| band_index(angle_deg[i], inv_w))
-        .max()
-        .unwrap_or(lo);
-    let mut n_in = vec![0u64; (hi - lo + 1) as usize];
-    let mut touched: Vec<usize> = Vec::new();
+    // Counts per band, over the bands seen so far (grown as needed, so the samples are read
+    // once: the record may be far larger than the cache); `touched` holds band numbers, which
+    // growing to the left does not move.
+    let mut base = 0i64;
+    let mut n_in: Vec<u64> = Vec::new();
+    let mut touched: Vec<i64> = Vec::new();
     let mut per_pass: Vec<f64> = Vec::new();
     for p in passes {
         let end = p.end.min(n);
-        for i in p.start.min(end)..end {
-            if direction[i] != Direction::Dwell {
-                let k = (band_index(angle_deg[i], inv_w) - lo) as usize;
-                if n_in[k] == 0 {
-                    touched.push(k);
-                }
-                n_in[k] += 1;
+        let start = p.start.min(end);
+        for (&a, &d) in angle_deg[start..end].iter().zip(&direction[start..end]) {
+            if d == Direction::Dwell {
+                continue;
             }
+            let band = band_index(a, inv_w);
+            if n_in.is_empty() {
+                base = band;
+                n_in.resize(16, 0);
+            }
+            if band < base {
+                let extra = ((base - band) as usize).max(n_in.len());
+                n_in.splice(0..0, std::iter::repeat(0).take(extra));
+                base -= extra as i64;
+            }
+            let k = (band - base) as usize;
+            if k >= n_in.len() {
+                n_in.resize((k + 1).max(2 * n_in.len()), 0);
+            }
+            if n_in[k] == 0 {
+                touched.push(band);
+            }
+            n_in[k] += 1;
         }
-        for &k in &touched {
+        for &band in &touched {
+            let k = (band - base) as usize;
             per_pass.push(n_in[k] as f64);
             n_in[k] = 0;
         }
@@ -1104,6 +1121,31 @@ mod tests {
         };
         let h = build(&angle, &amp, &dir, &passes, &cfg).unwrap();
         assert!((h.mean[0] - ((1.0 + 25.0 + 9.0 + 1.0) / 4.0f64).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn floor_by_truncation_is_floor() {
+        for x in [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999,
+            -2.999,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            1e30,
+            -1e30,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ] {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
     }
 
     #[test]
