@@ -6,11 +6,13 @@
 //!
 //! Conventions:
 //! - Header names are compared after trimming spaces; a UTF-8 byte-order mark is ignored.
-//! - Rows are split on commas in one large buffer (a row with a double quote goes through the
-//!   `csv` crate's quoting rules; quoted fields must not contain line breaks), and cells are
-//!   parsed with `fast-float2` from bytes (no UTF-8 validation of data rows);
-//!   surrounding spaces are allowed. NaN, inf and empty cells are errors, named by line and
-//!   column.
+//! - Lines end at `\n` (a `\r` before it is dropped with the cell's white space; a lone `\r`
+//!   is data). Rows are split on commas (a row with a double quote goes through the `csv`
+//!   crate's quoting rules; quoted fields must not contain line breaks), and cells are parsed
+//!   as numbers from bytes (no UTF-8 validation of data rows; invalid UTF-8 in a cell that is
+//!   read is reported as a cell that is not a number); surrounding ASCII white space is
+//!   allowed. NaN, inf and empty cells are errors, named by line and column. Cells of columns
+//!   that are not used are not parsed at all.
 //! - Time comes from a column in seconds, or from a given sample rate. With a time column, the
 //!   sample rate is (n − 1) / (t_last − t_first), and every interval must lie within
 //!   [`IngestConfig::interval_tolerance`] of the median of the first [`MEDIAN_INTERVALS`]
@@ -18,6 +20,30 @@
 //!   silently distorting the angle mapping.
 //! - [`CsvReader`] reads a file in chunks of rows in bounded memory (the streaming diagnosis
 //!   uses it); [`read_csv`] drives it to the end and keeps everything.
+//!
+//! # The fast path, and why it is hand-written
+//!
+//! `diagnose` must turn CSV into verdicts at 500 MB/s on two cores, one of which filters, so
+//! the parser gets one core. The `csv` crate's `ByteRecord` reader plus `fast-float2` ran at
+//! about 170 MB/s here, so the reader splits rows itself. It reads with large `read` calls into
+//! one buffer (2 MiB, grown only for a longer line), hands the parser a run of whole lines
+//! (the last one found with `memrchr`), and walks each row once, column by column: a used
+//! column's number is parsed where it starts and the parse's end must be the delimiter; an
+//! unused column's bytes are skipped unread. There is no per-line allocation, copy or UTF-8
+//! check. Any row that is not plain (a quote, a blank or ragged line, a cell that is not a
+//! finite number, a lone `\r`) falls back, that row only, to the slow path, which splits it
+//! with `split`/the `csv` crate and parses trimmed cells with `fast_float2::parse`; it gives
+//! the same values on every row the fast path accepts, and the errors with their lines and
+//! columns. So the fast path need only be exact on what it accepts, and it is tested (unit
+//! test and fuzz target) against an independent reference: the `csv` crate on every line plus
+//! `str::parse::<f64>`.
+//!
+//! Numbers: plain decimals (`-?d+(.d+)?`, at most 19 digits, mantissa ≤ 2⁵³, at most 22
+//! decimals, which is what loggers write) take Clinger's exact fast path, `m / 10ᵏ` with both
+//! operands exact; everything else goes to `fast-float2`. The hand-written path measured 12 %
+//! faster than `fast_float2::parse_partial` on the bench file (two columns of 5–6 decimals,
+//! CPU time per parse; `fast-float2` also runs this fast path, behind its more general
+//! grammar), and it is tested against `str::parse::<f64>` bit for bit on millions of strings.
 //!
 //! ```
 //! use angle_diag::ingest::{read_csv, ColumnSpec, IngestConfig, TimeBase};
@@ -34,7 +60,7 @@
 //! ```
 
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use crate::error::IngestError;
@@ -177,7 +203,8 @@ fn csv_error(path: &Path, e: &csv::Error) -> IngestError {
     }
 }
 
-/// Parses one cell as a finite number.
+/// Parses one cell as a finite number: the slow path's rule (surrounding ASCII white space
+/// allowed), which the fast path ([`fast_row`]) agrees with on every cell it accepts.
 #[inline]
 fn parse_cell(cell: &[u8]) -> Option<f64> {
     let t = cell.trim_ascii();
@@ -218,6 +245,21 @@ impl RawChunk {
     }
 }
 
+/// Bits of [`Layout::feeds`]: the values a header column feeds (one column may feed several).
+const ACCEL: u8 = 1;
+const ANGLE: u8 = 2;
+const TIME: u8 = 4;
+
+/// The file's columns, fixed by the header.
+#[derive(Debug)]
+struct Layout {
+    path: PathBuf,
+    header: Vec<String>,
+    /// Per header column, the values it feeds ([`ACCEL`], [`ANGLE`], [`TIME`] bits); 0 for a
+    /// column that is skipped without parsing.
+    feeds: Vec<u8>,
+}
+
 /// A CSV read in chunks of rows, in memory that does not grow with the file: the header is
 /// read and the columns resolved at construction, then [`CsvReader::read_chunk`] hands out
 /// rows. Every check of [`read_csv`] is made on the way, with the line that fails.
@@ -228,30 +270,24 @@ impl RawChunk {
 /// gap ([`IngestError::TimeGap`], with its start, length and number of missing samples), a
 /// shorter one irregular sampling ([`IngestError::IrregularSampling`]).
 pub struct CsvReader<R: Read> {
-    lines: LineReader<R>,
+    input: Input<R>,
     /// 1-based number of the last line read.
     line: u64,
     record: csv::ByteRecord,
-    path: std::path::PathBuf,
-    header: Vec<String>,
+    layout: Layout,
     accel_col: usize,
     angle_col: usize,
     time_col: Option<usize>,
     fixed_rate_hz: Option<f64>,
-    tolerance: f64,
     rows: u64,
-    first_t: f64,
-    last_t: Option<f64>,
-    median_dt: Option<f64>,
-    /// The first intervals, (line, time, interval), until their median is known.
-    early: Vec<(u64, f64, f64)>,
+    time: TimeCheck,
     done: bool,
 }
 
 impl<R: Read> std::fmt::Debug for CsvReader<R> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("CsvReader")
-            .field("path", &self.path)
+            .field("path", &self.layout.path)
             .field("rows", &self.rows)
             .finish_non_exhaustive()
     }
@@ -266,15 +302,15 @@ impl<R: Read> CsvReader<R> {
     /// [`IngestError::UnknownColumn`], [`IngestError::ColumnOutOfRange`],
     /// [`IngestError::BadSampleRate`], [`IngestError::NoTimeBase`].
     pub fn new(reader: R, path: &Path, cfg: &IngestConfig) -> Result<Self, IngestError> {
-        let mut lines = LineReader::new(reader);
+        let mut input = Input::new(reader);
         let mut record = csv::ByteRecord::new();
-        let got = match lines.next_line().map_err(|e| read_error(path, 1, e))? {
-            Some((a, b)) => {
+        let got = match input.fill().map_err(|e| read_error(path, 1, e))? {
+            Some(end) => {
+                let a = input.start;
+                let b = a + memchr::memchr(b'\n', &input.buf[a..end]).unwrap_or(end - a);
+                input.start = b + 1;
                 // The header may quote its names: the csv crate reads it.
-                let mut rdr = csv::ReaderBuilder::new()
-                    .has_headers(false)
-                    .flexible(true)
-                    .from_reader(&lines.buf[a..b]);
+                let mut rdr = line_reader(&input.buf[a..b]);
                 rdr.read_byte_record(&mut record)
                     .map_err(|e| csv_error(path, &e))?
             }
@@ -327,29 +363,40 @@ impl<R: Read> CsvReader<R> {
                 })
             }
         };
+        let mut feeds = vec![0u8; header.len()];
+        feeds[accel_col] |= ACCEL;
+        feeds[angle_col] |= ANGLE;
+        if let Some(t) = time_col {
+            feeds[t] |= TIME;
+        }
         Ok(Self {
-            lines,
+            input,
             line: 1,
             record,
-            path: path.to_path_buf(),
-            header,
+            layout: Layout {
+                path: path.to_path_buf(),
+                header,
+                feeds,
+            },
             accel_col,
             angle_col,
             time_col,
             fixed_rate_hz,
-            tolerance: cfg.interval_tolerance,
             rows: 0,
-            first_t: 0.0,
-            last_t: None,
-            median_dt: None,
-            early: Vec::new(),
+            time: TimeCheck {
+                tolerance: cfg.interval_tolerance,
+                first_t: 0.0,
+                last_t: None,
+                median_dt: None,
+                early: Vec::new(),
+            },
             done: false,
         })
     }
 
     /// The header names of the columns used: time (if any), acceleration, angle.
     pub fn columns(&self) -> [Option<String>; 3] {
-        let name = |c: usize| Some(self.header[c].clone());
+        let name = |c: usize| Some(self.layout.header[c].clone());
         [
             self.time_col.and_then(name),
             name(self.accel_col),
@@ -365,9 +412,9 @@ impl<R: Read> CsvReader<R> {
     /// The sample rate, Hz: the given one, or (rows − 1) / (last time − first time) over the
     /// rows read so far (final once [`CsvReader::read_chunk`] has returned 0).
     pub fn sample_rate_hz(&self) -> f64 {
-        match (self.fixed_rate_hz, self.last_t) {
+        match (self.fixed_rate_hz, self.time.last_t) {
             (Some(fs), _) => fs,
-            (None, Some(t)) if self.rows > 1 => (self.rows - 1) as f64 / (t - self.first_t),
+            (None, Some(t)) if self.rows > 1 => (self.rows - 1) as f64 / (t - self.time.first_t),
             _ => f64::NAN,
         }
     }
@@ -387,102 +434,285 @@ impl<R: Read> CsvReader<R> {
         if self.done {
             return Ok(0);
         }
+        let with_time = self.time_col.is_some();
         let mut got = 0;
         while got < max_rows {
-            let range = self
-                .lines
-                .next_line()
-                .map_err(|e| read_error(&self.path, self.line + 1, e))?;
-            let Some((start, end)) = range else {
+            let fill = self.input.fill();
+            let Some(end) = fill.map_err(|e| read_error(&self.layout.path, self.line + 1, e))?
+            else {
                 self.done = true;
                 break;
             };
-            self.line += 1;
-            let line = self.line;
-            let text = &self.lines.buf[start..end];
-            if text.trim_ascii().is_empty() {
-                continue;
-            }
-            let ncols = self.header.len();
-            let cols = [
-                self.accel_col,
-                self.angle_col,
-                self.time_col.unwrap_or(usize::MAX),
-            ];
-            let mut vals = [0.0f64; 3];
-            let mut found = 0;
-            let mut bad: Option<usize> = None;
-            let mut take = |i: usize, f: &[u8], vals: &mut [f64; 3]| {
-                for (slot, &c) in cols.iter().enumerate() {
-                    if c == i {
-                        match parse_cell(f) {
-                            Some(v) => vals[slot] = v,
-                            None => {
-                                if bad.is_none() {
-                                    bad = Some(i);
-                                }
-                            }
+            // Whole lines, each ending in a line break, so neither path can run past a line.
+            let buf = &self.input.buf[..end];
+            let mut pos = self.input.start;
+            while got < max_rows && pos < end {
+                self.line += 1;
+                let vals = match fast_row(buf, pos, &self.layout.feeds) {
+                    Some((next, vals)) => {
+                        pos = next;
+                        vals
+                    }
+                    None => {
+                        let stop = memchr::memchr(b'\n', &buf[pos..]).map_or(end, |i| pos + i);
+                        let text = &buf[pos..stop];
+                        pos = stop + 1;
+                        match slow_row(text, self.line, &self.layout, &mut self.record)? {
+                            Some(vals) => vals,
+                            None => continue,
                         }
                     }
-                }
-            };
-            if text.contains(&b'"') {
-                // Quoted fields: the csv crate's rules.
-                let mut rdr = csv::ReaderBuilder::new()
-                    .has_headers(false)
-                    .flexible(true)
-                    .from_reader(text);
-                rdr.read_byte_record(&mut self.record)
-                    .map_err(|e| csv_error(&self.path, &e))?;
-                for (i, f) in self.record.iter().enumerate() {
-                    take(i, f, &mut vals);
-                    found += 1;
-                }
-            } else {
-                for (i, f) in text.split(|&c| c == b',').enumerate() {
-                    take(i, f, &mut vals);
-                    found += 1;
-                }
-            }
-            if found != ncols {
-                return Err(IngestError::Ragged {
-                    path: self.path.clone(),
-                    line,
-                    expected: ncols,
-                    found,
-                });
-            }
-            if let Some(col) = bad {
-                let cell = if text.contains(&b'"') {
-                    self.record[col].to_vec()
-                } else {
-                    text.split(|&c| c == b',').nth(col).unwrap_or(&[]).to_vec()
                 };
-                return Err(bad_number(&self.path, &self.header, line, col, &cell));
+                if with_time {
+                    self.time.check(&self.layout.path, self.line, vals[2])?;
+                    out.time_s.push(vals[2]);
+                }
+                out.accel.push(vals[0]);
+                out.angle_raw.push(vals[1]);
+                self.rows += 1;
+                got += 1;
             }
-            let [a, g, t] = vals;
-            if self.time_col.is_some() {
-                self.check_time(line, t)?;
-                out.time_s.push(t);
-            }
-            out.accel.push(a);
-            out.angle_raw.push(g);
-            self.rows += 1;
-            got += 1;
+            self.input.start = pos;
         }
         if self.done {
-            if self.rows == 0 || (self.time_col.is_some() && self.rows < 2) {
+            if self.rows == 0 || (with_time && self.rows < 2) {
                 return Err(IngestError::NoData {
-                    path: self.path.clone(),
+                    path: self.layout.path.clone(),
                 });
             }
-            self.settle_median()?;
+            self.time.settle_median(&self.layout.path)?;
         }
         Ok(got)
     }
+}
 
+/// One row on the fast path: starting at `pos` in `buf` (whose last byte is a line break),
+/// every column in order, parsing only those that feed a value and skipping the others'
+/// bytes unread. Returns the start of the next line and the values (accel, angle, time).
+///
+/// `None` for any row that is not plain: a quote anywhere in a cell it looks at, white space
+/// around a number, a cell that is not a finite number, a blank or ragged line, a lone
+/// carriage return. The caller then reads that row on the slow path ([`slow_row`]), which
+/// gives the same values or the error naming its line and column: so this path only needs to
+/// be exact on what it accepts. It accepts a row only if the slow path would read the same
+/// values from it: each parsed cell is exactly the bytes a number took (`fast_float2`'s
+/// partial parse, which is its full parse cut where the number ends), followed by the
+/// delimiter the slow path splits on.
+#[inline]
+fn fast_row(buf: &[u8], mut pos: usize, feeds: &[u8]) -> Option<(usize, [f64; 3])> {
+    let mut vals = [0.0f64; 3];
+    let last = feeds.len() - 1;
+    for (c, &feed) in feeds.iter().enumerate() {
+        if feed == 0 {
+            // The slow path splits on commas unless the line holds a quote.
+            loop {
+                match *buf.get(pos)? {
+                    b',' | b'\n' => break,
+                    b'"' => return None,
+                    _ => pos += 1,
+                }
+            }
+        } else {
+            // Spaces and tabs around a number, as the slow path trims them.
+            while matches!(buf.get(pos), Some(b' ' | b'\t')) {
+                pos += 1;
+            }
+            let (v, n) = parse_number(&buf[pos..])?;
+            if !v.is_finite() {
+                return None;
+            }
+            pos += n;
+            while matches!(buf.get(pos), Some(b' ' | b'\t')) {
+                pos += 1;
+            }
+            if feed & ACCEL != 0 {
+                vals[0] = v;
+            }
+            if feed & ANGLE != 0 {
+                vals[1] = v;
+            }
+            if feed & TIME != 0 {
+                vals[2] = v;
+            }
+        }
+        let d = *buf.get(pos)?;
+        if c < last {
+            if d != b',' {
+                return None;
+            }
+            pos += 1;
+        } else if d == b'\n' {
+            pos += 1;
+        } else if d == b'\r' && buf.get(pos + 1) == Some(&b'\n') {
+            pos += 2;
+        } else {
+            return None;
+        }
+    }
+    Some((pos, vals))
+}
+
+/// Powers of ten that are exact in an `f64` (10²² < 2⁵³ · 2²², the largest such power).
+const EXACT_POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// The number at the start of `s` and the bytes it takes, as `fast_float2::parse_partial`
+/// gives them, with a shorter path for the plain decimals loggers write.
+///
+/// Plain decimal: `-?d+(.d+)?` followed by a delimiter, with at most 19 digits, a mantissa
+/// `m` (the digits without the point) of at most 2⁵³ and `k` ≤ 22 digits after the point.
+/// Then `m` and 10ᵏ are both exact in an `f64`, so the one correctly rounded division
+/// `m / 10ᵏ` is the correctly rounded value of the decimal (Clinger's fast path: W. D.
+/// Clinger, "How to read floating point numbers accurately", PLDI 1990), bit for bit what
+/// `str::parse::<f64>` and `fast_float2` give. Anything else (an exponent, a `+`, more
+/// digits, `inf`) goes to `fast_float2`.
+#[inline]
+fn parse_number(s: &[u8]) -> Option<(f64, usize)> {
+    if let Some((v, n)) = plain_decimal(s) {
+        if matches!(s.get(n), Some(b',' | b'\n' | b'\r' | b' ' | b'\t')) {
+            return Some((v, n));
+        }
+    }
+    fast_float2::parse_partial::<f64, _>(s).ok()
+}
+
+/// The plain decimal at the start of `s` (see [`parse_number`]), or `None`.
+///
+/// A plain loop over the digits: an eight-bytes-at-a-time (SWAR) version measured 12 % slower
+/// on logger-style cells (5–6 decimals), whose digit counts the branch predictor learns.
+#[inline]
+fn plain_decimal(s: &[u8]) -> Option<(f64, usize)> {
+    let negative = s.first() == Some(&b'-');
+    let mut i = usize::from(negative);
+    let mut m: u64 = 0;
+    let int_start = i;
+    while let Some(d) = s.get(i).map(|b| b.wrapping_sub(b'0')).filter(|&d| d < 10) {
+        // Wraps only past 19 digits, which are refused below.
+        m = m.wrapping_mul(10).wrapping_add(u64::from(d));
+        i += 1;
+    }
+    let int_digits = i - int_start;
+    if int_digits == 0 {
+        return None;
+    }
+    let mut frac_digits = 0;
+    if s.get(i) == Some(&b'.') {
+        i += 1;
+        let frac_start = i;
+        while let Some(d) = s.get(i).map(|b| b.wrapping_sub(b'0')).filter(|&d| d < 10) {
+            m = m.wrapping_mul(10).wrapping_add(u64::from(d));
+            i += 1;
+        }
+        frac_digits = i - frac_start;
+        if frac_digits == 0 {
+            return None;
+        }
+    }
+    if int_digits + frac_digits > 19 || m > 1 << 53 || frac_digits >= EXACT_POW10.len() {
+        return None;
+    }
+    let v = m as f64 / EXACT_POW10[frac_digits];
+    Some((if negative { -v } else { v }, i))
+}
+
+/// One row on the slow path, `text` without its line break: `None` for a blank line, else
+/// the values (accel, angle, time), or the error naming the line (and column). A row with a
+/// double quote goes through the csv crate's quoting rules, any other is split on commas;
+/// cells are trimmed of ASCII white space and parsed with [`parse_cell`].
+fn slow_row(
+    text: &[u8],
+    line: u64,
+    layout: &Layout,
+    record: &mut csv::ByteRecord,
+) -> Result<Option<[f64; 3]>, IngestError> {
+    if text.trim_ascii().is_empty() {
+        return Ok(None);
+    }
+    let mut vals = [0.0f64; 3];
+    let mut found = 0;
+    let mut bad: Option<usize> = None;
+    let mut take = |i: usize, f: &[u8]| {
+        let feed = layout.feeds.get(i).copied().unwrap_or(0);
+        if feed == 0 {
+            return;
+        }
+        match parse_cell(f) {
+            Some(v) => {
+                for (slot, bit) in [ACCEL, ANGLE, TIME].into_iter().enumerate() {
+                    if feed & bit != 0 {
+                        vals[slot] = v;
+                    }
+                }
+            }
+            None => {
+                if bad.is_none() {
+                    bad = Some(i);
+                }
+            }
+        }
+    };
+    let quoted = text.contains(&b'"');
+    if quoted {
+        let mut rdr = line_reader(text);
+        rdr.read_byte_record(record)
+            .map_err(|e| csv_error(&layout.path, &e))?;
+        for (i, f) in record.iter().enumerate() {
+            take(i, f);
+            found += 1;
+        }
+    } else {
+        for (i, f) in text.split(|&c| c == b',').enumerate() {
+            take(i, f);
+            found += 1;
+        }
+    }
+    let ncols = layout.header.len();
+    if found != ncols {
+        return Err(IngestError::Ragged {
+            path: layout.path.clone(),
+            line,
+            expected: ncols,
+            found,
+        });
+    }
+    if let Some(col) = bad {
+        let cell = if quoted {
+            record[col].to_vec()
+        } else {
+            text.split(|&c| c == b',').nth(col).unwrap_or(&[]).to_vec()
+        };
+        return Err(bad_number(&layout.path, &layout.header, line, col, &cell));
+    }
+    Ok(Some(vals))
+}
+
+/// The csv crate's reader of one line (header or quoted row), its record ending only at
+/// `\n` as every other line does: a lone `\r` is data, not the end of the row (a `\r` before
+/// the `\n` stays in the last cell, which trimming drops).
+fn line_reader(text: &[u8]) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_reader(text)
+}
+
+/// The time checks of [`CsvReader`], row by row.
+#[derive(Debug)]
+struct TimeCheck {
+    tolerance: f64,
+    first_t: f64,
+    last_t: Option<f64>,
+    median_dt: Option<f64>,
+    /// The first intervals, (line, time, interval), until their median is known.
+    early: Vec<(u64, f64, f64)>,
+}
+
+impl TimeCheck {
     #[inline]
-    fn check_time(&mut self, line: u64, t: f64) -> Result<(), IngestError> {
+    fn check(&mut self, path: &Path, line: u64, t: f64) -> Result<(), IngestError> {
         let Some(prev) = self.last_t else {
             self.first_t = t;
             self.last_t = Some(t);
@@ -490,7 +720,7 @@ impl<R: Read> CsvReader<R> {
         };
         if t <= prev {
             return Err(IngestError::TimeNotIncreasing {
-                path: self.path.clone(),
+                path: path.to_path_buf(),
                 line,
                 time_s: t,
                 previous_s: prev,
@@ -499,11 +729,11 @@ impl<R: Read> CsvReader<R> {
         self.last_t = Some(t);
         let dt = t - prev;
         match self.median_dt {
-            Some(m) => self.check_interval(line, t, dt, m),
+            Some(m) => self.check_interval(path, line, t, dt, m),
             None => {
                 self.early.push((line, t, dt));
                 if self.early.len() >= MEDIAN_INTERVALS {
-                    self.settle_median()?;
+                    self.settle_median(path)?;
                 }
                 Ok(())
             }
@@ -511,7 +741,7 @@ impl<R: Read> CsvReader<R> {
     }
 
     /// Fixes the reference interval from the intervals held and checks them.
-    fn settle_median(&mut self) -> Result<(), IngestError> {
+    fn settle_median(&mut self, path: &Path) -> Result<(), IngestError> {
         if self.median_dt.is_some() || self.early.is_empty() {
             return Ok(());
         }
@@ -520,19 +750,26 @@ impl<R: Read> CsvReader<R> {
         let m = *dts.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
         self.median_dt = Some(m);
         for (line, t, dt) in std::mem::take(&mut self.early) {
-            self.check_interval(line, t, dt, m)?;
+            self.check_interval(path, line, t, dt, m)?;
         }
         Ok(())
     }
 
     #[inline]
-    fn check_interval(&self, line: u64, t: f64, dt: f64, median: f64) -> Result<(), IngestError> {
+    fn check_interval(
+        &self,
+        path: &Path,
+        line: u64,
+        t: f64,
+        dt: f64,
+        median: f64,
+    ) -> Result<(), IngestError> {
         if (dt - median).abs() <= self.tolerance * median {
             return Ok(());
         }
         if dt > median {
             Err(IngestError::TimeGap {
-                path: self.path.clone(),
+                path: path.to_path_buf(),
                 line,
                 from_s: t - dt,
                 to_s: t,
@@ -541,7 +778,7 @@ impl<R: Read> CsvReader<R> {
             })
         } else {
             Err(IngestError::IrregularSampling {
-                path: self.path.clone(),
+                path: path.to_path_buf(),
                 line,
                 time_s: t,
                 interval_s: dt,
@@ -588,54 +825,62 @@ fn read_error(path: &Path, line: u64, e: std::io::Error) -> IngestError {
 /// into memory whole.
 const MAX_LINE_BYTES: usize = 1 << 24;
 
-/// Lines of a reader, from one large buffer: the fast path of [`CsvReader`] (no per-field
-/// copies; one scan for the line end, one split on commas).
-struct LineReader<R> {
+/// Bytes of the input buffer at the start (it grows, up to [`MAX_LINE_BYTES`], only for a
+/// longer line). Larger than the CLI's 1 MiB `BufReader`, so that reads bypass its copy.
+const INPUT_BUFFER_BYTES: usize = 1 << 21;
+
+/// The input in one large buffer, handed to the parser a run of whole lines at a time.
+struct Input<R> {
     inner: R,
     buf: Vec<u8>,
+    /// First byte not yet parsed.
     start: usize,
+    /// End of the bytes read.
     end: usize,
+    /// `buf[start..searched]` holds no line break (so a refill scans only the new bytes).
+    searched: usize,
     eof: bool,
 }
 
-impl<R: Read> LineReader<R> {
+impl<R: Read> Input<R> {
     fn new(inner: R) -> Self {
         Self {
             inner,
-            buf: vec![0; 1 << 20],
+            buf: vec![0; INPUT_BUFFER_BYTES],
             start: 0,
             end: 0,
+            searched: 0,
             eof: false,
         }
     }
 
-    /// The byte range in `buf` of the next line, without its line break; none at the end.
-    fn next_line(&mut self) -> std::io::Result<Option<(usize, usize)>> {
-        let mut searched = self.start;
+    /// The end (one past its line break) of the last whole line in `buf[start..]`, reading
+    /// more when no whole line is left; `None` at the end of the input. A last line without a
+    /// line break gets one, so that every line the parser sees ends with `\n`.
+    fn fill(&mut self) -> std::io::Result<Option<usize>> {
         loop {
-            if let Some(p) = self.buf[searched..self.end]
-                .iter()
-                .position(|&b| b == b'\n')
-            {
-                let a = self.start;
-                let b = searched + p;
-                self.start = b + 1;
-                return Ok(Some((a, b)));
+            let from = self.start.max(self.searched);
+            if let Some(i) = memchr::memrchr(b'\n', &self.buf[from..self.end]) {
+                return Ok(Some(from + i + 1));
             }
+            self.searched = self.end;
             if self.eof {
-                if self.start < self.end {
-                    let a = self.start;
-                    self.start = self.end;
-                    return Ok(Some((a, self.end)));
+                if self.start == self.end {
+                    return Ok(None);
                 }
-                return Ok(None);
+                if self.end == self.buf.len() {
+                    self.buf.push(b'\n');
+                } else {
+                    self.buf[self.end] = b'\n';
+                }
+                self.end += 1;
+                return Ok(Some(self.end));
             }
             // Move the partial line to the front, grow if it fills the buffer, read more.
-            let partial = self.end - self.start;
             self.buf.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
+            self.searched = self.end;
             self.start = 0;
-            self.end = partial;
-            searched = partial;
             if self.end == self.buf.len() {
                 if self.buf.len() >= MAX_LINE_BYTES {
                     return Err(std::io::Error::new(

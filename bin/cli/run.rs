@@ -52,6 +52,9 @@ pub fn open_input(path: &Path) -> Result<Box<dyn Read + Send>> {
 /// Rows the parser thread hands over at a time.
 const CHUNK_ROWS: usize = 1 << 16;
 
+/// Chunks the parser may run ahead of the stages.
+const CHANNEL_CHUNKS: usize = 4;
+
 /// Reads, calibrates and diagnoses one recording (`-` is standard input) in bounded memory:
 /// one thread parses chunks of rows, the caller's thread runs the stages
 /// ([`StreamDiagnoser`]), so parsing and filtering overlap on two cores.
@@ -86,11 +89,15 @@ fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Res
     let mut reader = CsvReader::new(input, path, &s.ingest)?;
     let stream = StreamConfig::default();
     let (cfg, calibration) = (&s.config, &s.calibration);
-    // The parser runs at most a few chunks ahead, so memory stays bounded.
-    let (tx, rx) = mpsc::sync_channel::<Result<(RawChunk, f64), IngestError>>(4);
+    // The parser runs at most CHANNEL_CHUNKS chunks ahead, so memory stays bounded; the
+    // stages hand each chunk back once used, and the parser refills it, so that its buffers
+    // are allocated once rather than once per chunk (fresh pages cost faults and copies).
+    let (tx, rx) = mpsc::sync_channel::<Result<(RawChunk, f64), IngestError>>(CHANNEL_CHUNKS);
+    let (back_tx, back_rx) = mpsc::channel::<RawChunk>();
     std::thread::scope(|scope| -> Result<Diagnosis> {
         scope.spawn(move || loop {
-            let mut chunk = RawChunk::default();
+            let mut chunk = back_rx.try_recv().unwrap_or_default();
+            chunk.clear();
             match reader.read_chunk(CHUNK_ROWS, &mut chunk) {
                 Ok(0) => break,
                 Ok(_) => {
@@ -133,6 +140,8 @@ fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Res
                     }
                 }
             }
+            // The parser may have finished: then the chunk is simply dropped.
+            let _ = back_tx.send(chunk);
         }
         let d = match diag {
             Some(d) => d,
