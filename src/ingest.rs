@@ -931,8 +931,12 @@ pub fn read_csv<R: Read>(
 }
 
 #[cfg(test)]
+mod reference;
+
+#[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::uniform_lcg;
 
     fn cfg_time() -> IngestConfig {
         IngestConfig {
@@ -1078,5 +1082,288 @@ mod tests {
                 .contains("one.csv: line 1: a line longer than 16 MiB"),
             "{e}"
         );
+    }
+
+    /// A random decimal: a sign half the time, 1–25 integer digits and 0–25 decimals (few
+    /// digits most often), digits uniform (so leading and trailing zeros occur).
+    fn random_decimal(u: &mut impl FnMut() -> f64) -> String {
+        let mut s = String::new();
+        if u() < 0.5 {
+            s.push('-');
+        }
+        let digit = |u: &mut dyn FnMut() -> f64| char::from(b'0' + (u() * 10.0) as u8);
+        for _ in 0..1 + (u() * u() * 25.0) as usize {
+            s.push(digit(u));
+        }
+        if u() < 0.8 {
+            s.push('.');
+            for _ in 0..1 + (u() * u() * 25.0) as usize {
+                s.push(digit(u));
+            }
+        }
+        s
+    }
+
+    /// `parse_number` on `s` followed by a delimiter must give `str::parse`'s value, bit for
+    /// bit, and take all of `s`. Returns whether the plain-decimal path took it.
+    fn assert_parses_as_std(s: &str) -> bool {
+        let want: f64 = s.parse().unwrap();
+        for delim in [",", "\n", "\r\n", " ,"] {
+            let cell = format!("{s}{delim}");
+            let got = parse_number(cell.as_bytes()).map(|(v, n)| (v.to_bits(), n));
+            assert_eq!(got, Some((want.to_bits(), s.len())), "{s:?} then {delim:?}");
+        }
+        plain_decimal(s.as_bytes()).is_some()
+    }
+
+    fn plain_decimals_against_std(n: usize, seed: u64) {
+        let edge = [
+            "0",
+            "-0",
+            "0.0",
+            "-0.0",
+            "1",
+            "0.1",
+            "0.2",
+            "0.3",
+            "-0.17713",
+            "359.999999",
+            "9007199254740992",
+            "9007199254740993",
+            "900719925474099.3",
+            "9007199254740991.5",
+            "1234567890123456789",
+            "12345678901234567890",
+            "9999999999999999999",
+            "0.0000000000000000000001",
+            "0.00000000000000000000001",
+            "1.7976931348623157",
+            "4.9406564584124654",
+            "2.2250738585072014",
+            "00000000000000000001.5",
+            "1.",
+            ".5",
+            "-.5",
+            "+1.5",
+            "1e5",
+            "1.5E-300",
+            "1e-400",
+        ];
+        for s in edge {
+            assert_parses_as_std(s);
+        }
+        let mut u = uniform_lcg(seed);
+        let plain = (0..n)
+            .filter(|_| assert_parses_as_std(&random_decimal(&mut u)))
+            .count();
+        // Both paths must be exercised.
+        assert!(
+            plain > n / 4 && plain < n,
+            "{plain} of {n} on the plain path"
+        );
+    }
+
+    #[test]
+    fn plain_decimals_parse_bit_for_bit_as_std() {
+        plain_decimals_against_std(500_000, 5);
+    }
+
+    /// The same on 20 M strings (CI runs it with `--ignored`).
+    #[test]
+    #[ignore]
+    fn plain_decimals_parse_bit_for_bit_as_std_long() {
+        plain_decimals_against_std(20_000_000, 6);
+    }
+
+    /// One random cell: mostly plain numbers, then every kind of surprise a logger export
+    /// holds (white space, exponents, quotes, junk, NaN and inf, invalid UTF-8, a comma or
+    /// a lone carriage return inside).
+    fn random_cell(u: &mut impl FnMut() -> f64) -> Vec<u8> {
+        const ODD: [&[u8]; 34] = [
+            b"",
+            b" ",
+            b"x",
+            b"nan",
+            b"NaN",
+            b"inf",
+            b"-inf",
+            b"infinity",
+            b"1e400",
+            b"-1e-400",
+            b"1.5e-3",
+            b"2E+10",
+            b"+1.5",
+            b".5",
+            b"5.",
+            b"1.2.3",
+            b"1e",
+            b"-",
+            b"+",
+            b"0x1f",
+            b"1,5",
+            b"\xff\xfe",
+            b"1\r5",
+            b"\xef\xbc\x91",
+            b"\x0c1",
+            b"\x0b1",
+            b"\"1.5\"",
+            b"\" 2 \"",
+            b"\"x\"",
+            b"\"1,5\"",
+            b"1\"5",
+            b"\t-3\t",
+            b"  7  ",
+            b"1_000",
+        ];
+        let r = u();
+        if r < 0.75 {
+            random_decimal(u).into_bytes()
+        } else if r < 0.85 {
+            let pad = |u: &mut dyn FnMut() -> f64| if u() < 0.5 { " " } else { "\t" };
+            format!("{}{}{}", pad(u), random_decimal(u), pad(u)).into_bytes()
+        } else {
+            ODD[(u() * ODD.len() as f64) as usize].to_vec()
+        }
+    }
+
+    /// A random small CSV and a config to read it with: 1–4 columns, times that mostly
+    /// increase regularly, rows with a field too few or too many, blank lines, CRLF, a BOM, a
+    /// quoted header, a last line without its line break.
+    fn random_csv(u: &mut impl FnMut() -> f64) -> (Vec<u8>, IngestConfig) {
+        let ncols = 1 + (u() * 4.0) as usize;
+        let names = ["time_s", "acc", "ang", "other"];
+        let mut csv = Vec::new();
+        if u() < 0.1 {
+            csv.extend_from_slice(b"\xEF\xBB\xBF");
+        }
+        let quote_header = u() < 0.2;
+        for (c, name) in names.iter().take(ncols).enumerate() {
+            if c > 0 {
+                csv.push(b',');
+            }
+            if quote_header {
+                csv.extend_from_slice(format!("\"{name}\"").as_bytes());
+            } else {
+                csv.extend_from_slice(name.as_bytes());
+            }
+        }
+        let crlf = u() < 0.2;
+        let eol: &[u8] = if crlf { b"\r\n" } else { b"\n" };
+        csv.extend_from_slice(eol);
+        let with_time = ncols >= 3 && u() < 0.5;
+        let clean = u() < 0.5;
+        let rows = (u() * u() * 60.0) as usize;
+        for i in 0..rows {
+            if u() < 0.03 {
+                csv.extend_from_slice(if u() < 0.5 { b"\n" } else { b" \r\n" });
+                continue;
+            }
+            let mut fields = ncols;
+            if !clean && u() < 0.03 {
+                fields = if u() < 0.5 { ncols - 1 } else { ncols + 1 };
+            }
+            for c in 0..fields {
+                if c > 0 {
+                    csv.push(b',');
+                }
+                if with_time && c == 0 && (clean || u() < 0.95) {
+                    csv.extend_from_slice(format!("{:.6}", i as f64 * 1e-3).as_bytes());
+                } else if clean {
+                    csv.extend_from_slice(random_decimal(u).as_bytes());
+                } else {
+                    csv.extend_from_slice(&random_cell(u));
+                }
+            }
+            if i + 1 < rows || u() < 0.8 {
+                csv.extend_from_slice(if u() < 0.02 { b"\r" } else { eol });
+                if csv.ends_with(b"\r") && !csv.ends_with(b"\r\n") {
+                    csv.push(b'\n');
+                }
+            }
+        }
+        let spec = |u: &mut dyn FnMut() -> f64, c: usize| {
+            if u() < 0.5 {
+                ColumnSpec::Name(names[c.min(3)].into())
+            } else {
+                ColumnSpec::Index(c)
+            }
+        };
+        let cfg = IngestConfig {
+            time: if with_time {
+                TimeBase::Column(spec(u, 0))
+            } else {
+                TimeBase::SampleRate(1000.0)
+            },
+            accel: spec(u, (ncols > 1) as usize),
+            angle: {
+                let c = (u() * ncols as f64) as usize;
+                spec(u, c)
+            },
+            interval_tolerance: 0.5,
+        };
+        (csv, cfg)
+    }
+
+    #[test]
+    fn fast_path_agrees_with_the_reference_on_random_files() {
+        let mut u = uniform_lcg(17);
+        let mut accepted = 0;
+        for _ in 0..20_000 {
+            let (csv, cfg) = random_csv(&mut u);
+            let step = if u() < 0.3 {
+                usize::MAX
+            } else {
+                1 + (u() * 40.0) as usize
+            };
+            let rows = 1 + (u() * 50.0) as usize;
+            reference::check(&csv, &cfg, step, rows).unwrap();
+            accepted += usize::from(read_csv(&csv[..], Path::new("f.csv"), &cfg).is_ok());
+        }
+        // Both acceptance and rejection must be exercised.
+        assert!((4_000..16_000).contains(&accepted), "{accepted} accepted");
+    }
+
+    #[test]
+    fn a_line_longer_than_the_buffer_is_read_whole() {
+        let mut csv = b"acc,note,ang\n1.5,short,2\n-3,".to_vec();
+        csv.resize(csv.len() + 3 * INPUT_BUFFER_BYTES / 2, b'z');
+        csv.extend_from_slice(b",4.25\n5,x,6\n");
+        let cfg = IngestConfig {
+            time: TimeBase::SampleRate(10.0),
+            accel: ColumnSpec::Index(0),
+            angle: ColumnSpec::Index(2),
+            ..IngestConfig::default()
+        };
+        for step in [usize::MAX, 1 << 16, 1000] {
+            reference::check(&csv, &cfg, step, 2).unwrap();
+        }
+        let r = read_csv(&csv[..], Path::new("f.csv"), &cfg).unwrap();
+        assert_eq!(r.accel, vec![1.5, -3.0, 5.0]);
+        assert_eq!(r.angle_raw, vec![2.0, 4.25, 6.0]);
+    }
+
+    #[test]
+    fn a_lone_carriage_return_is_data_in_quoted_and_plain_rows_alike() {
+        let cfg = IngestConfig {
+            time: TimeBase::SampleRate(10.0),
+            accel: ColumnSpec::Index(0),
+            angle: ColumnSpec::Index(1),
+            ..IngestConfig::default()
+        };
+        // Beside a number it is trimmed as white space; inside one it spoils the number
+        // (the csv crate used to end a quoted row there, leaving it one field short).
+        for row in ["1\r,2\n", "\"1\"\r,2\n"] {
+            let csv = format!("a,g\n{row}");
+            let r = read_csv(csv.as_bytes(), Path::new("cr.csv"), &cfg).unwrap();
+            assert_eq!((r.accel, r.angle_raw), (vec![1.0], vec![2.0]), "{row:?}");
+        }
+        for row in ["1\r5,2\n", "\"1\"\r5,2\n"] {
+            let csv = format!("a,g\n{row}");
+            let e = read_csv(csv.as_bytes(), Path::new("cr.csv"), &cfg).unwrap_err();
+            assert!(
+                matches!(e, IngestError::BadNumber { line: 2, ref column, .. } if column == "a"),
+                "{row:?}: {e}"
+            );
+        }
     }
 }
