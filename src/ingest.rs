@@ -24,8 +24,9 @@
 //! # The fast path, and why it is hand-written
 //!
 //! `diagnose` must turn CSV into verdicts at 500 MB/s on two cores, one of which filters, so
-//! the parser gets one core. The `csv` crate's `ByteRecord` reader plus `fast-float2` ran at
-//! about 170 MB/s here, so the reader splits rows itself. It reads with large `read` calls into
+//! the parser gets one core. The `csv` crate's `ByteRecord` reader plus `fast-float2` runs at
+//! about half the speed of this reader (`cargo bench --bench ingest`), so the reader splits
+//! rows itself. It reads with large `read` calls into
 //! one buffer (2 MiB, grown only for a longer line), hands the parser a run of whole lines
 //! (the last one found with `memrchr`), and walks each row once, column by column: a used
 //! column's number is parsed where it starts and the parse's end must be the delimiter; an
