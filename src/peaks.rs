@@ -903,34 +903,47 @@ mod tests {
     /// uniform noise in [0, 1); a hit of `hit` at 50.5° on every pass, and a one-off impulse of
     /// `spike` at 120.5° during the first pass only.
     fn oscillating_hist(hit: f64, spike: f64, seed: u64) -> AngleHistogram {
+        use Direction::{Forward, Reverse};
+        passes_hist(&[Forward, Reverse, Forward, Reverse], hit, spike, 0, seed)
+    }
+
+    /// Passes over 0–200° in the given directions, 100 samples per degree of uniform noise in
+    /// [0, 1); a hit of `hit` at 50.5° on every pass, and a one-off impulse of `spike` at
+    /// 120.5° during pass `spike_pass` only.
+    fn passes_hist(
+        directions: &[Direction],
+        hit: f64,
+        spike: f64,
+        spike_pass: usize,
+        seed: u64,
+    ) -> AngleHistogram {
         let mut next = crate::testutil::uniform_lcg(seed);
         let per_pass = 20_000;
         let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
-        for p in 0..4 {
-            let forward = p % 2 == 0;
+        for (p, &d) in directions.iter().enumerate() {
             let start = angle.len();
             for i in 0..per_pass {
                 let a = i as f64 * 200.0 / per_pass as f64;
-                let a = if forward { a } else { 200.0 - a };
+                let a = if d == Direction::Reverse {
+                    200.0 - a
+                } else {
+                    a
+                };
                 let mut x = next();
                 if (a - 50.5).abs() < 0.02 {
                     x += hit;
                 }
-                if p == 0 && (a - 120.5).abs() < 0.02 {
+                if p == spike_pass && (a - 120.5).abs() < 0.02 {
                     x += spike;
                 }
                 angle.push(a);
                 amp.push(x);
-                dir.push(if forward {
-                    Direction::Forward
-                } else {
-                    Direction::Reverse
-                });
+                dir.push(d);
             }
             passes.push(Pass {
                 start,
                 end: angle.len(),
-                direction: dir[start],
+                direction: d,
                 start_deg: angle[start],
                 end_deg: angle[angle.len() - 1],
             });
@@ -967,37 +980,10 @@ mod tests {
         }
     }
 
-    /// Five forward passes over 0–200° (a crane slewing one way and returning fast), 100
-    /// samples per degree of uniform noise in [0, 1); a weak hit of `hit` at 50.5° on every
-    /// pass, and a one-off impulse of `spike` at 120.5° during the third pass only.
+    /// Five forward passes (a crane slewing one way and returning fast), a weak hit of `hit`
+    /// on every pass and an impulse of `spike` during the third pass only.
     fn same_direction_hist(hit: f64, spike: f64, seed: u64) -> AngleHistogram {
-        let mut next = crate::testutil::uniform_lcg(seed);
-        let per_pass = 20_000;
-        let (mut angle, mut amp, mut passes) = (vec![], vec![], vec![]);
-        for p in 0..5 {
-            let start = angle.len();
-            for i in 0..per_pass {
-                let a = i as f64 * 200.0 / per_pass as f64;
-                let mut x = next();
-                if (a - 50.5).abs() < 0.02 {
-                    x += hit;
-                }
-                if p == 2 && (a - 120.5).abs() < 0.02 {
-                    x += spike;
-                }
-                angle.push(a);
-                amp.push(x);
-            }
-            passes.push(Pass {
-                start,
-                end: angle.len(),
-                direction: Direction::Forward,
-                start_deg: 0.0,
-                end_deg: 200.0,
-            });
-        }
-        let dir = vec![Direction::Forward; angle.len()];
-        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+        passes_hist(&[Direction::Forward; 5], hit, spike, 2, seed)
     }
 
     #[test]
