@@ -53,8 +53,10 @@
 //! Pair scores say which spacings fit; the *score* of a fault weighs all groups at once. Its
 //! hits lie on a comb `φ + t·α` (integer teeth `t`, spacing `α` inside the fault's window),
 //! with teeth missing where the load is low, and the other groups are spurious. For every
-//! fault the search tries every pair of groups (and, for a group of one peak, its twin's
-//! possible place half an entry–exit width away) as two teeth `k = 1, 2, …` apart, assigns
+//! fault the search tries every pair of groups as two teeth `k = 1, 2, …` apart, by their
+//! centres or, with `h` half the narrowest entry–exit width seen, by a lone peak ± h (its
+//! twin stayed below the threshold) or a wide group's first peak + h and last peak − h (an
+//! extra peak on one side moved its centre); it assigns
 //! every group to the nearest tooth within `base_tolerance_deg` τ, refits `φ` and `α` by
 //! least squares and keeps the comb with the most evidence:
 //!
@@ -591,12 +593,18 @@ struct Fit {
     members: Vec<(usize, i64, f64)>,
 }
 
-/// The positions a group may be matched by: its centre, and for a group of one peak also the
-/// peak ± half the typical entry–exit width (its twin may have stayed below the threshold).
+/// The positions a group may be matched by: its centre; for a group of one peak also the peak
+/// ± half the typical entry–exit width (its twin may have stayed below the threshold); for a
+/// group of several peaks also its first peak + and its last peak − that half width (an extra
+/// peak on one side, ringing or an impulse, moves the centre).
 fn positions(g: &GroupExtent, half_width_deg: f64) -> Vec<f64> {
     let c = g.centre_deg();
-    if g.first_deg == g.last_deg && half_width_deg > 0.0 {
+    if half_width_deg <= 0.0 {
+        vec![c]
+    } else if g.first_deg == g.last_deg {
         vec![c, c - half_width_deg, c + half_width_deg]
+    } else if g.last_deg - g.first_deg > 2.0 * half_width_deg + 1e-9 {
+        vec![c, g.first_deg + half_width_deg, g.last_deg - half_width_deg]
     } else {
         vec![c]
     }
@@ -662,13 +670,18 @@ fn fit_comb(
 ) -> (CombEvidence, f64) {
     let n = groups.len();
     let tol = cfg.base_tolerance_deg.max(1e-6);
-    let mut widths: Vec<f64> = groups
+    // The typical entry–exit width: the narrowest group of several peaks (a wider one may
+    // hold an extra peak).
+    let half_width = groups
         .iter()
         .filter(|g| g.last_deg > g.first_deg)
-        .map(|g| g.last_deg - g.first_deg)
-        .collect();
-    widths.sort_by(f64::total_cmp);
-    let half_width = widths.get(widths.len() / 2).map_or(0.0, |w| 0.5 * w);
+        .map(|g| 0.5 * (g.last_deg - g.first_deg))
+        .fold(f64::INFINITY, f64::min);
+    let half_width = if half_width.is_finite() {
+        half_width
+    } else {
+        0.0
+    };
     let pos: Vec<Vec<f64>> = groups.iter().map(|g| positions(g, half_width)).collect();
     let [lo, hi] = h.window_deg;
     let lo = lo.max(1e-6);
@@ -943,6 +956,29 @@ mod tests {
         assert_eq!(pair.verdict, Verdict::Ball, "{:?}", pair.scores);
         assert!((comb.spacing_deg.unwrap() - 65.7).abs() < 0.5, "{comb:?}");
         assert!(r.score_of(FaultKind::InnerRace) > r.score_of(FaultKind::Ball) + 3.0);
+    }
+
+    #[test]
+    fn an_extra_peak_beside_a_group_does_not_hide_the_spacing() {
+        // Entry and exit 7° apart at 0.5/7.5° and 102.5/109.5° (outer race, 102°), with ringing
+        // adding a peak at 97.5° to the second group: its centre moves to 103.5°, 99.5° from the
+        // first, but its last peak less half the entry–exit width still lies on the comb.
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        let groups = [
+            GroupExtent {
+                first_deg: 0.5,
+                last_deg: 7.5,
+            },
+            GroupExtent {
+                first_deg: 97.5,
+                last_deg: 109.5,
+            },
+        ];
+        let r = match_hypotheses(&groups, &h, &[[0.0, 144.0]], &cfg);
+        assert_eq!(r.verdict, Verdict::OuterRace, "{:?}", r.scores);
+        let comb = r.comb(FaultKind::OuterRace).unwrap();
+        assert!((comb.spacing_deg.unwrap() - 102.0).abs() < 0.5, "{comb:?}");
     }
 
     #[test]
