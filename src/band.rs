@@ -670,7 +670,14 @@ pub fn select_band(
     // its edges at fixed frequencies, so a narrow resonance often straddles two cells and
     // neither holds most of its energy.
     let hi_limit = MAX_HIGH_FRACTION * sample_rate_hz;
-    for (centre, _) in kurtosis_peaks(accel, sample_rate_hz, cfg.min_low_hz, hi_limit) {
+    let fine_sk = spectral_kurtosis(accel, CENTRED_WINDOW);
+    for (centre, _) in kurtosis_peaks(
+        &fine_sk,
+        accel.len(),
+        sample_rate_hz,
+        cfg.min_low_hz,
+        hi_limit,
+    ) {
         for rel in CENTRED_WIDTHS {
             let half = 0.5 * rel * centre;
             let (lo, hi) = (
@@ -681,12 +688,8 @@ pub fn select_band(
                 // Too narrow for the shaft speed (see the module docs), or clipped.
                 continue;
             }
-            let sk = band_kurtosis(
-                &spectral_kurtosis(accel, CENTRED_WINDOW),
-                sample_rate_hz / CENTRED_WINDOW as f64,
-                [lo, hi],
-            )
-            .unwrap_or((0.0, 1));
+            let sk = band_kurtosis(&fine_sk, sample_rate_hz / CENTRED_WINDOW as f64, [lo, hi])
+                .unwrap_or((0.0, 1));
             let c = BandCandidate {
                 lo_hz: lo,
                 hi_hz: hi,
@@ -787,12 +790,17 @@ pub fn select_band(
     })
 }
 
-/// The two strongest peaks `(frequency, kurtosis)` of the spectral kurtosis at
-/// [`CENTRED_WINDOW`] samples, smoothed over three bins, between `lo_hz` and `hi_hz`; the second
+/// The two strongest peaks `(frequency, kurtosis)` of the spectral kurtosis `sk` of a record
+/// of `samples` at [`CENTRED_WINDOW`] samples per window, smoothed over three bins, between `lo_hz` and `hi_hz`; the second
 /// at least 25 % away from the first. Only positive (impulsive) peaks count.
-fn kurtosis_peaks(x: &[f64], sample_rate_hz: f64, lo_hz: f64, hi_hz: f64) -> Vec<(f64, f64)> {
-    let sk = spectral_kurtosis(x, CENTRED_WINDOW);
-    if x.len() < 4 * CENTRED_WINDOW || sk.len() < 3 {
+fn kurtosis_peaks(
+    sk: &[f64],
+    samples: usize,
+    sample_rate_hz: f64,
+    lo_hz: f64,
+    hi_hz: f64,
+) -> Vec<(f64, f64)> {
+    if samples < 4 * CENTRED_WINDOW || sk.len() < 3 {
         return Vec::new();
     }
     let bin_hz = sample_rate_hz / CENTRED_WINDOW as f64;
