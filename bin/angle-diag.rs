@@ -26,6 +26,8 @@ use angle_diag::matching::Verdict;
 use angle_diag::plot::{band_png, histogram_png, BandFigure, HistogramFigure};
 use angle_diag::report;
 
+#[path = "cli/args.rs"]
+mod args;
 #[path = "cli/batch.rs"]
 mod batch;
 #[path = "cli/io.rs"]
@@ -232,7 +234,7 @@ struct DiagnoseArgs {
     /// The recording: a CSV with a header row (`-` reads standard input).
     file: PathBuf,
     #[command(flatten)]
-    recording: settings::RecordingArgs,
+    recording: args::RecordingArgs,
     /// Write the JSON report to PATH (`-` for standard output, instead of the text report).
     #[arg(long, value_name = "PATH|-")]
     json: Option<PathBuf>,

@@ -27,10 +27,11 @@ use angle_diag::diagnose::Diagnosis;
 use angle_diag::matching::Verdict;
 use angle_diag::report;
 
+use crate::args::RecordingArgs;
 use crate::cliio::{self, AtomicFile};
 use crate::progress::{self, Progress, Unit, Verbosity};
 use crate::run::diagnose_file;
-use crate::settings::{self, Mapping, RecordingArgs, Settings, Sources};
+use crate::settings::{self, Mapping, Settings, Sources};
 
 /// Exit code: one or more recordings could not be diagnosed.
 pub const EXIT_SOME_FAILED: u8 = 3;

@@ -9,30 +9,12 @@
 
 use std::io::Read;
 
-use angle_diag::ingest::{read_csv, ColumnSpec, CsvReader, IngestConfig, RawChunk, TimeBase};
+use angle_diag::ingest::{read_csv, CsvReader, RawChunk};
 use libfuzzer_sys::fuzz_target;
 
-fn config(selector: u8) -> IngestConfig {
-    let name = |s: &str| ColumnSpec::Name(s.into());
-    let time = match selector & 3 {
-        0 => TimeBase::Column(name("time_s")),
-        1 => TimeBase::Column(ColumnSpec::Index(0)),
-        2 => TimeBase::SampleRate(5000.0),
-        _ => TimeBase::Missing,
-    };
-    let (accel, angle) = match (selector >> 2) & 3 {
-        0 => (name("accel_y_m_s2"), name("shaft_angle_deg")),
-        1 => (ColumnSpec::Index(1), ColumnSpec::Index(2)),
-        2 => (ColumnSpec::Index(0), ColumnSpec::Index(1)),
-        _ => (ColumnSpec::Index(usize::MAX), name("")),
-    };
-    IngestConfig {
-        time,
-        accel,
-        angle,
-        interval_tolerance: if selector & 16 == 0 { 0.5 } else { 0.0 },
-    }
-}
+#[allow(dead_code)]
+mod common;
+
 
 /// A reader that returns at most `step` bytes per call.
 struct Dribble<'a> {
@@ -58,7 +40,7 @@ fuzz_target!(|data: &[u8]| {
     let [selector, rows, step, csv @ ..] = data else {
         return;
     };
-    let cfg = config(*selector);
+    let cfg = common::ingest_config(*selector);
     let path = "fuzz.csv".as_ref();
     let rows = usize::from(*rows) + 1;
     let step = if *step == 0 {
