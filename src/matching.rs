@@ -68,7 +68,10 @@
 //! had the chance `2τ/α` of being there by accident; each covered but empty tooth costs what
 //! the physics makes it cost (above); the last two terms pay for the search, over the
 //! distinguishable spacings in the window and over the pairs that could anchor a comb (the
-//! look-elsewhere effect: a chance comb is easy among many groups). [`CombEvidence`] gives
+//! look-elsewhere effect: a chance comb is easy among many groups). Above 40 groups, combs
+//! are anchored only on pairs of near neighbours (8 by angle) at most 8 teeth apart, which
+//! bounds the work on a long record full of impulses; the cost term is kept as it is, so
+//! the evidence stays conservative. [`CombEvidence`] gives
 //! the comb: its groups, their tooth indices, the fitted spacing, the apparent slip (fitted
 //! over nominal, minus one), the RMS residual, the covered teeth with no group, and the
 //! groups it leaves unexplained. The score of a fault is `max(E, 0)`.
@@ -584,6 +587,12 @@ pub fn match_hypotheses(
 
 /// Most teeth a comb may span: bounds the search on long one-way recordings.
 const MAX_COMB_TEETH: i64 = 64;
+/// Above this many groups, combs are anchored on near neighbours only (see [`fit_comb`]).
+const MANY_GROUPS: usize = 40;
+/// With many groups: the neighbours (by angle) a group anchors combs with, and the most teeth
+/// between two anchors.
+const MANY_GROUPS_NEIGHBOURS: usize = 8;
+const MANY_GROUPS_ANCHOR_TEETH: i64 = 8;
 
 /// A comb candidate: phase, spacing, and its members with their tooth and matched position.
 struct Fit {
@@ -709,9 +718,26 @@ fn fit_comb(
         (e, missing)
     };
     let mut best: Option<(Fit, f64, usize)> = None;
+    // Many groups (a long one-way record full of impulses): anchor combs on near neighbours
+    // only, a few teeth apart, so the search stays about quadratic in the groups, not quartic.
+    let many = n > MANY_GROUPS;
+    let max_anchor_teeth = if many {
+        MANY_GROUPS_ANCHOR_TEETH
+    } else {
+        MAX_COMB_TEETH
+    };
+    let mut by_angle: Vec<usize> = (0..n).collect();
+    by_angle.sort_by(|&a, &b| groups[a].centre_deg().total_cmp(&groups[b].centre_deg()));
+    let mut rank = vec![0; n];
+    for (r, &g) in by_angle.iter().enumerate() {
+        rank[g] = r;
+    }
     for i in 0..n {
         for j in 0..n {
             if i == j || groups[j].centre_deg() < groups[i].centre_deg() {
+                continue;
+            }
+            if many && rank[j].abs_diff(rank[i]) > MANY_GROUPS_NEIGHBOURS {
                 continue;
             }
             for &pi in &pos[i] {
@@ -721,7 +747,7 @@ fn fit_comb(
                         continue;
                     }
                     let k_lo = ((d - tol) / hi).ceil().max(1.0) as i64;
-                    let k_hi = (((d + tol) / lo).floor() as i64).min(MAX_COMB_TEETH);
+                    let k_hi = (((d + tol) / lo).floor() as i64).min(max_anchor_teeth);
                     for k in k_lo..=k_hi {
                         let kf = k as f64;
                         let alpha = (d / kf).clamp(lo, hi);
@@ -979,6 +1005,39 @@ mod tests {
         assert_eq!(r.verdict, Verdict::OuterRace, "{:?}", r.scores);
         let comb = r.comb(FaultKind::OuterRace).unwrap();
         assert!((comb.spacing_deg.unwrap() - 102.0).abs() < 0.5, "{comb:?}");
+    }
+
+    #[test]
+    fn hundreds_of_scattered_groups_give_consistent_combs() {
+        // A long one-way record full of impulses: 300 groups at random over 30 000°. The
+        // search anchors on near neighbours only (bounded work); every comb it returns must
+        // still be a comb: each member within the tolerance of its tooth of the fitted
+        // spacing, teeth increasing with angle, and the spacing inside the fault's window.
+        let mut next = crate::testutil::uniform_lcg(17);
+        let mut at: Vec<f64> = (0..300)
+            .map(|_| (next() * 30_000.0).round() + 0.5)
+            .collect();
+        at.sort_by(f64::total_cmp);
+        at.dedup();
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        let r = match_hypotheses(&pts(&at), &h, &[[0.0, 30_000.0]], &cfg);
+        assert_eq!(r.combs.len(), 3);
+        for c in &r.combs {
+            let Some(alpha) = c.spacing_deg else { continue };
+            let w = h.of(c.fault).window_deg;
+            assert!(alpha >= w[0] - 1e-9 && alpha <= w[1] + 1e-9, "{c:?}");
+            assert!(c.teeth.windows(2).all(|t| t[0] < t[1]), "{c:?}");
+            let phi = at[c.groups[0]];
+            for (&g, &t) in c.groups.iter().zip(&c.teeth) {
+                let d = (at[g] - phi - alpha * t as f64).abs();
+                // Two tolerances: the first member may itself sit τ off the fitted phase.
+                assert!(
+                    d <= 2.0 * cfg.base_tolerance_deg + 1e-9,
+                    "{g} {t} {d} {c:?}"
+                );
+            }
+        }
     }
 
     #[test]
