@@ -17,19 +17,24 @@ use angle_diag::stream::{StreamConfig, StreamDiagnoser};
 use angle_diag::synth::{generate, MotionProfile, SynthConfig};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
-fn stream(c: &mut Criterion) {
-    let synth = SynthConfig {
+/// The paper's stroke at 6 RPM (4 s strokes, 1 s dwells), 50 kHz, resonance at 3 kHz.
+fn strokes(duration_s: f64) -> SynthConfig {
+    SynthConfig {
         profile: MotionProfile::Trapezoidal {
             speed_rpm: 6.0,
             stroke_s: 4.0,
             dwell_s: 1.0,
             ramp_s: 0.2,
         },
-        duration_s: 20.0,
+        duration_s,
         sample_rate_hz: 50_000.0,
         resonance_hz: 3000.0,
         ..SynthConfig::default()
-    };
+    }
+}
+
+fn stream(c: &mut Criterion) {
+    let synth = strokes(20.0);
     let rec = generate(&synth).expect("synth").recording;
     let mut cfg = DiagnoseConfig::new(synth.geometry);
     cfg.band = BandChoice::Fixed {
@@ -99,18 +104,7 @@ fn streamed(
 }
 
 fn stream_auto(c: &mut Criterion) {
-    let synth = SynthConfig {
-        profile: MotionProfile::Trapezoidal {
-            speed_rpm: 6.0,
-            stroke_s: 4.0,
-            dwell_s: 1.0,
-            ramp_s: 0.2,
-        },
-        duration_s: 80.0,
-        sample_rate_hz: 50_000.0,
-        resonance_hz: 3000.0,
-        ..SynthConfig::default()
-    };
+    let synth = strokes(80.0);
     let rec = generate(&synth).expect("synth").recording;
     let cfg = DiagnoseConfig::new(synth.geometry);
     let mut group = c.benchmark_group("stream");

@@ -761,9 +761,11 @@ fn main() {
     }
     if let Some(b) = get("--band") {
         let parts: Vec<f64> = b.split(':').filter_map(|x| x.parse().ok()).collect();
-        if let [lo, hi] = parts[..] {
-            let _ = BAND.set([lo, hi]);
-        }
+        let [lo, hi] = parts[..] else {
+            eprintln!("--band {b}: expected LO:HI in Hz, e.g. 2300:2800");
+            std::process::exit(2);
+        };
+        let _ = BAND.set([lo, hi]);
     }
     if let Some(p) = get("--consistency-pi").and_then(|s| s.parse::<f64>().ok()) {
         let _ = CONSISTENCY_PI.set(p);

@@ -945,13 +945,7 @@ mod tests {
                     Direction::Reverse
                 });
             }
-            passes.push(Pass {
-                start,
-                end: angle.len(),
-                direction: dir[start],
-                start_deg: angle[start],
-                end_deg: angle[angle.len() - 1],
-            });
+            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
         }
         let cfg = HistogramConfig::default();
         let h = build(&angle, &amp, &dir, &passes, &cfg).unwrap();

@@ -733,7 +733,7 @@ pub fn require_consistency(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::angle::{Direction, Pass};
+    use crate::angle::Direction;
     use crate::histogram::{build, HistogramConfig};
 
     /// Twelve passes of a 120° stroke, 40 samples a degree, Rayleigh noise; a hit of height 5
@@ -773,13 +773,7 @@ mod tests {
                     Direction::Reverse
                 });
             }
-            passes.push(Pass {
-                start,
-                end: angle.len(),
-                direction: dir[start],
-                start_deg: angle[start],
-                end_deg: angle[angle.len() - 1],
-            });
+            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
         }
         let hcfg = HistogramConfig {
             bin_width_deg: 1.0,
@@ -940,13 +934,7 @@ mod tests {
                 amp.push(x);
                 dir.push(d);
             }
-            passes.push(Pass {
-                start,
-                end: angle.len(),
-                direction: d,
-                start_deg: angle[start],
-                end_deg: angle[angle.len() - 1],
-            });
+            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
         }
         build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
     }

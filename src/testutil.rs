@@ -12,3 +12,19 @@ pub(crate) fn uniform_lcg(seed: u64) -> impl FnMut() -> f64 {
         (state >> 11) as f64 / (1u64 << 53) as f64
     }
 }
+
+/// The pass of the samples `start..` to the end of `angle_deg` so far, in the direction of its
+/// first sample: what a fixture that builds passes one after the other appends.
+pub(crate) fn pass_to_end(
+    start: usize,
+    angle_deg: &[f64],
+    direction: &[crate::angle::Direction],
+) -> crate::angle::Pass {
+    crate::angle::Pass {
+        start,
+        end: angle_deg.len(),
+        direction: direction[start],
+        start_deg: angle_deg[start],
+        end_deg: angle_deg[angle_deg.len() - 1],
+    }
+}

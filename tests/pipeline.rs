@@ -176,6 +176,23 @@ fn the_paper_s_mean_statistic_still_works_at_high_snr() {
 
 /// The envelope order spectrum on a long one-way recording (40 revolutions at ±50 % speed):
 /// each fault's line stands out at its order, and agrees with the histogram's verdict.
+/// 40 revolutions of one-way rotation at 60 RPM ± 50 %, 10 kHz, resonance at 2.5 kHz.
+fn one_way_40_rev(seed: u64) -> SynthConfig {
+    SynthConfig {
+        profile: MotionProfile::OneWay {
+            mean_rpm: 60.0,
+            variation: 0.5,
+            modulation_period_s: 3.0,
+            modulation: SpeedModulation::SmoothRandom,
+        },
+        duration_s: 40.0,
+        sample_rate_hz: 10_000.0,
+        resonance_hz: 2500.0,
+        seed,
+        ..SynthConfig::default()
+    }
+}
+
 #[test]
 fn order_spectrum_names_each_fault_on_long_one_way_rotation() {
     use angle_diag::diagnose::BandChoice;
@@ -183,19 +200,9 @@ fn order_spectrum_names_each_fault_on_long_one_way_rotation() {
     for fault in FaultKind::ALL {
         let cfg = SynthConfig {
             fault: Some(fault),
-            profile: MotionProfile::OneWay {
-                mean_rpm: 60.0,
-                variation: 0.5,
-                modulation_period_s: 3.0,
-                modulation: SpeedModulation::SmoothRandom,
-            },
-            duration_s: 40.0,
-            sample_rate_hz: 10_000.0,
-            resonance_hz: 2500.0,
             snr: 6.0,
             slip: 0.01,
-            seed: 21,
-            ..SynthConfig::default()
+            ..one_way_40_rev(21)
         };
         let out = generate(&cfg).unwrap();
         let mut dc = DiagnoseConfig::new(cfg.geometry);
@@ -220,17 +227,7 @@ fn order_spectrum_names_each_fault_on_long_one_way_rotation() {
     // Healthy: no significant line.
     let cfg = SynthConfig {
         fault: None,
-        profile: MotionProfile::OneWay {
-            mean_rpm: 60.0,
-            variation: 0.5,
-            modulation_period_s: 3.0,
-            modulation: SpeedModulation::SmoothRandom,
-        },
-        duration_s: 40.0,
-        sample_rate_hz: 10_000.0,
-        resonance_hz: 2500.0,
-        seed: 22,
-        ..SynthConfig::default()
+        ..one_way_40_rev(22)
     };
     let d = diagnose(
         &generate(&cfg).unwrap().recording,
