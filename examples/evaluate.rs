@@ -46,7 +46,9 @@
 //! # Options
 //! `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
 //! mixed|catalogue|paper`, `--threads N`, `--direction-z Z` (the peak stage's cross-direction consistency threshold;
-//! `-inf` turns it off), `--consistency required|report` (the cross-pass consistency test of
+//! `-inf` turns it off), `--trim-z Z` and `--trim-ratio R` (the strongest-pass-out check's
+//! absolute and relative thresholds), `--unchecked-evidence E` (the comb evidence groups need
+//! when none was seen to recur), `--band LO:HI` (a fixed band for every case), `--consistency required|report` (the cross-pass consistency test of
 //! `angle_diag::consistency`: drop inconsistent peaks, the default, or only report the counts),
 //! `--consistency-pi P` and `--consistency-alpha A` (its cell exceedance and level),
 //! `--verbose` (one line per case), `--case SEED` (one
@@ -75,6 +77,10 @@ use angle_diag::{FaultKind, Recording};
 static DIRECTION_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--trim-z`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_z`] (`-inf`: off).
 static TRIM_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+/// `--trim-ratio`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_ratio`].
+static TRIM_RATIO: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+/// `--unchecked-evidence`: overrides [`angle_diag::matching::MatchConfig::unchecked_min_evidence`].
+static UNCHECKED_EVIDENCE: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--band LO:HI`: a fixed band instead of the automatic choice (to study the band search).
 static BAND: std::sync::OnceLock<[f64; 2]> = std::sync::OnceLock::new();
 
@@ -94,6 +100,13 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     }
     if let Some(&z) = TRIM_Z.get() {
         cfg.peaks.strongest_pass_out_z = z;
+    }
+    if let Some(&r) = TRIM_RATIO.get() {
+        cfg.peaks.strongest_pass_out_ratio = r;
+    }
+
+    if let Some(&e) = UNCHECKED_EVIDENCE.get() {
+        cfg.matching.unchecked_min_evidence = e;
     }
     if let Some(&[lo_hz, hi_hz]) = BAND.get() {
         cfg.band = angle_diag::diagnose::BandChoice::Fixed { lo_hz, hi_hz };
@@ -566,7 +579,8 @@ fn run_case(
                     .map(|s| format!("{}={:.2}", s.fault.as_str(), s.score))
                     .collect();
                 evidence = format!(
-                    " groups {} companions {} scores {}",
+                    " passes {} groups {} companions {} scores {}",
+                    d.motion.passes,
                     d.peaks.groups.len(),
                     d.companions.len(),
                     scores.join(",")
@@ -596,9 +610,15 @@ fn run_case(
         }
     );
     let line = format!(
-        "seed {seed:>7} {:<9} {:<8} snr {:>5.2} (full load {:>6.1}) res {:>5.0} Hz fs {:>5.0} slip {:.3}{extras} truth {:<12} verdict {:?}{evidence}",
+        "seed {seed:>7} {:<9} {:<8} {} snr {:>5.2} (full load {:>6.1}) res {:>5.0} Hz fs {:>5.0} slip {:.3}{extras} truth {:<12} verdict {:?}{evidence}",
         case.motion,
         case.bearing,
+        match case.cfg.angle_channel {
+            AngleChannel::Volts { .. } => format!("pot {:.2}°", case.cfg.angle_noise_deg),
+            AngleChannel::Degrees | AngleChannel::Radians => "abs".to_string(),
+            _ if case.cfg.angle_quantum_deg > 0.0 => "enc4096".to_string(),
+            _ => "wrapped".to_string(),
+        },
         drawn_snr,
         case.cfg.snr,
         case.cfg.resonance_hz,
@@ -759,6 +779,12 @@ fn main() {
     if let Some(z) = get("--trim-z").and_then(|s| s.parse::<f64>().ok()) {
         let _ = TRIM_Z.set(z);
     }
+    if let Some(r) = get("--trim-ratio").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = TRIM_RATIO.set(r);
+    }
+    if let Some(e) = get("--unchecked-evidence").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = UNCHECKED_EVIDENCE.set(e);
+    }
     if let Some(b) = get("--band") {
         let parts: Vec<f64> = b.split(':').filter_map(|x| x.parse().ok()).collect();
         let [lo, hi] = parts[..] else {
@@ -823,8 +849,8 @@ fn main() {
         println!("{}", angle_diag::report::text(&d, None));
         for g in &d.peaks.groups {
             println!(
-                "group {:8.2}°: pass consistency {:?}",
-                g.angle_deg, g.pass_consistency
+                "group {:8.2}°: recurrence {:?}, pass consistency {:?}",
+                g.angle_deg, g.recurrence, g.pass_consistency
             );
         }
         if let Some(png) = get("--png") {

@@ -17,8 +17,15 @@
 //!    °/s. **Dwell** is any sample whose |speed| is below the dwell threshold: by default
 //!    [`AngleConfig::dwell_fraction`] of the 95th percentile of |speed|, so it adapts to the
 //!    recording. Each sample gets a [`Direction`].
-//! 5. **Passes.** A pass is a maximal run of samples that move in one direction, dwell samples
-//!    excluded; the histogram counts how many passes cover each band.
+//! 5. **Passes.** A pass is a sweep between two reversals: the samples that move in one
+//!    direction, dwell samples excluded. A stop between two runs in the same direction does not
+//!    split it (the shaft carries on over new bands; a slow encoder near a reversal, whose counts
+//!    come seconds apart, would otherwise make a pass of every count). The histogram counts how
+//!    many passes cover each band.
+//! 6. **Noise.** A noisy potentiometer at a slow speed gives a speed noise far above the dwell
+//!    threshold, which would flip the direction every few milliseconds and make thousands of
+//!    passes; so the smoothing grows with the measured angle noise until the speed noise is a
+//!    sixth of the threshold ([`smoothing_half_width_for_noise`]).
 //!
 //! ```
 //! use angle_diag::angle::{unwrap_deg};
@@ -172,6 +179,87 @@ pub struct ShaftAngle {
     pub dwell_threshold_deg_s: f64,
     /// Fraction of samples at standstill.
     pub dwell_fraction: f64,
+    /// Half-width in samples of each smoothing pass actually used
+    /// ([`smoothing_half_width_for_noise`]).
+    pub smoothing_half_width: usize,
+    /// Sample-to-sample noise of the raw angle, degrees RMS, as estimated for the smoothing.
+    pub angle_noise_deg: f64,
+}
+
+/// Samples at the start of a recording from which the angle noise and the speed that set the
+/// smoothing are estimated; the same for a whole record and for a stream (whose prefix holds
+/// at least this many), so that both smooth alike.
+pub const NOISE_ESTIMATE_SAMPLES: usize = 1 << 20;
+
+/// Longest smoothing half-width the noise may ask for, seconds.
+const MAX_NOISE_HALF_WIDTH_S: f64 = 0.5;
+
+/// Sample-to-sample noise of an unwrapped angle, degrees RMS, from the second differences of
+/// the first [`NOISE_ESTIMATE_SAMPLES`]: for white noise of RMS σ, `x[i+1] − 2x[i] + x[i−1]`
+/// has variance 6σ², while the motion's own second difference (acceleration × dt²) is
+/// negligible at these speeds; the median absolute value (× 1.4826) makes the estimate robust
+/// to wraps, steps and hits. A quantised encoder, whose second differences are mostly zero,
+/// gives 0.
+pub fn angle_noise_deg(unwrapped_deg: &[f64]) -> f64 {
+    let x = &unwrapped_deg[..unwrapped_deg.len().min(NOISE_ESTIMATE_SAMPLES)];
+    if x.len() < 3 {
+        return 0.0;
+    }
+    let mut d2: Vec<f64> = x
+        .windows(3)
+        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+        .collect();
+    let mid = d2.len() / 2;
+    let mad = *d2.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+    1.4826 * mad / 6f64.sqrt()
+}
+
+/// The smoothing half-width for a noisy angle: at least [`smoothing_half_width`], and enough
+/// that the speed noise stays a sixth of the dwell threshold, so that noise neither flips the
+/// direction nor breaks a pass into fragments.
+///
+/// Two moving averages of width `w = 2h + 1` leave `σ_s ≈ σ √(2 / 3w)` of white noise σ, and
+/// the centred difference over ± h turns it into a speed noise `σ_v ≈ σ f_s / (√6 h^{3/2})`.
+/// The threshold is [`AngleConfig::dwell_fraction`] of the 95th percentile of a coarse speed
+/// (differences over ± 0.25 s of the raw angle, where the noise hardly counts) or the fixed
+/// [`AngleConfig::dwell_speed_deg_s`], so `σ_v ≤ threshold / 6` gives
+/// `h = (√6 σ f_s / threshold)^{2/3}`, at most 0.5 s and a quarter of the record. Both the
+/// noise and the speed come from the first [`NOISE_ESTIMATE_SAMPLES`].
+pub fn smoothing_half_width_for_noise(
+    unwrapped_deg: &[f64],
+    cfg: &AngleConfig,
+    sample_rate_hz: f64,
+    len: usize,
+) -> (usize, f64) {
+    let base = smoothing_half_width(cfg, sample_rate_hz, len);
+    let sigma = angle_noise_deg(unwrapped_deg);
+    if sigma.is_nan() || sigma <= 0.0 {
+        return (base, sigma.max(0.0));
+    }
+    let x = &unwrapped_deg[..unwrapped_deg.len().min(NOISE_ESTIMATE_SAMPLES)];
+    let threshold = match cfg.dwell_speed_deg_s {
+        Some(v) => v.abs(),
+        None => {
+            let lag = ((0.25 * sample_rate_hz) as usize).max(1);
+            let step = (lag / 8).max(1);
+            let mut speeds: Vec<f64> = (lag..x.len().saturating_sub(lag))
+                .step_by(step)
+                .map(|i| ((x[i + lag] - x[i - lag]) * sample_rate_hz / (2 * lag) as f64).abs())
+                .collect();
+            if speeds.is_empty() {
+                return (base, sigma);
+            }
+            let k = ((speeds.len() as f64 * 0.95) as usize).min(speeds.len() - 1);
+            cfg.dwell_fraction * *speeds.select_nth_unstable_by(k, |a, b| a.total_cmp(b)).1
+        }
+    };
+    if threshold.is_nan() || threshold <= 0.0 {
+        return (base, sigma);
+    }
+    let wanted = (6f64.sqrt() * sigma * sample_rate_hz / threshold).powf(2.0 / 3.0);
+    let cap = (MAX_NOISE_HALF_WIDTH_S * sample_rate_hz) as usize;
+    let h = (wanted.ceil() as usize).min(cap).min(len / 4);
+    (base.max(h), sigma)
 }
 
 /// Undoes wraps: any step larger than 180° is reduced by a multiple of 360°.
@@ -272,7 +360,7 @@ pub fn process(
     }
     let n = angle_deg.len();
     let (unwrapped, wraps) = unwrap_deg(angle_deg);
-    let h = smoothing_half_width(cfg, sample_rate_hz, n);
+    let (h, noise) = smoothing_half_width_for_noise(&unwrapped, cfg, sample_rate_hz, n);
     let smoothed = centred_moving_average(&centred_moving_average(&unwrapped, h), h);
 
     let (lo, hi) = smoothed
@@ -301,7 +389,7 @@ pub fn process(
     };
     let direction: Vec<Direction> = speed.iter().map(|&v| classify(v, threshold)).collect();
     let dwell_count = direction.iter().filter(|&&d| d == Direction::Dwell).count();
-    let passes = find_passes(&direction, &smoothed, sample_rate_hz);
+    let passes = find_passes(&direction, &smoothed);
 
     Ok(ShaftAngle {
         angle_deg: smoothed,
@@ -311,6 +399,8 @@ pub fn process(
         wraps,
         dwell_threshold_deg_s: threshold,
         dwell_fraction: dwell_count as f64 / n as f64,
+        smoothing_half_width: h,
+        angle_noise_deg: noise,
     })
 }
 
@@ -404,10 +494,9 @@ pub fn classify(speed_deg_s: f64, threshold_deg_s: f64) -> Direction {
     }
 }
 
-/// Splits the recording into passes. Short dwell interruptions (under 50 ms) inside a run in
-/// one direction do not split it; a change of direction always does.
-fn find_passes(direction: &[Direction], angle: &[f64], sample_rate_hz: f64) -> Vec<Pass> {
-    let mut tracker = PassTracker::new(sample_rate_hz);
+/// Splits the recording into passes: a change of direction starts one; a dwell does not.
+fn find_passes(direction: &[Direction], angle: &[f64]) -> Vec<Pass> {
+    let mut tracker = PassTracker::new();
     let mut passes = Vec::new();
     for (i, (&d, &a)) in direction.iter().zip(angle).enumerate() {
         if let (_, Some(done)) = tracker.push(i, d, a) {
@@ -419,23 +508,18 @@ fn find_passes(direction: &[Direction], angle: &[f64], sample_rate_hz: f64) -> V
 }
 
 /// Pass segmentation one sample at a time, as [`process`] does it for a whole record: a pass
-/// is a run of samples in one direction, and a dwell of at most 50 ms between two runs in the
-/// same direction does not split it. Memory is constant: only the open pass is kept.
-#[derive(Debug, Clone)]
+/// is a run of samples in one direction, and a dwell between two runs in the same direction
+/// does not split it. Memory is constant: only the open pass is kept.
+#[derive(Debug, Clone, Default)]
 pub struct PassTracker {
-    bridge: usize,
     open: Option<Pass>,
     count: usize,
 }
 
 impl PassTracker {
-    /// A tracker for a recording sampled at `sample_rate_hz`.
-    pub fn new(sample_rate_hz: f64) -> Self {
-        Self {
-            bridge: (0.05 * sample_rate_hz) as usize,
-            open: None,
-            count: 0,
-        }
+    /// A tracker with no pass open.
+    pub fn new() -> Self {
+        Self::default()
     }
 
     /// Takes sample `index` (indices must increase) with its direction and smoothed angle.
@@ -452,7 +536,7 @@ impl PassTracker {
             return (None, None);
         }
         if let Some(p) = self.open.as_mut() {
-            if p.direction == direction && index - p.end <= self.bridge {
+            if p.direction == direction {
                 p.end = index + 1;
                 p.end_deg = angle_deg;
                 return (Some(self.count - 1), None);
@@ -633,7 +717,7 @@ mod tests {
         let cfg = AngleConfig::default();
         let whole = process(&raw, fs, &cfg).unwrap();
         let mut u = Unwrapper::default();
-        let h = smoothing_half_width(&cfg, fs, raw.len());
+        let h = whole.smoothing_half_width;
         let mut s = SmoothedAngleStream::new(h, fs, 500);
         let mut out = Vec::new();
         for piece in raw.chunks(3001) {
@@ -647,5 +731,122 @@ mod tests {
             assert!((a - whole.angle_deg[i]).abs() < 1e-9, "angle at {i}");
             assert!((v - whole.speed_deg_s[i]).abs() < 1e-6, "speed at {i}");
         }
+    }
+
+    /// A slow trapezoid (3.84 °/s, 60° strokes, 3 s dwells) at 20 kHz: forward, back, forward.
+    fn slow_strokes(noise_deg: f64, seed: u64) -> (Vec<f64>, f64) {
+        let fs = 20_000.0;
+        let speed = 3.84;
+        let stroke_s = 60.0 / speed;
+        let mut rng = crate::testutil::uniform_lcg(seed);
+        let mut gauss = move || {
+            // Box–Muller.
+            let (u, v) = (rng(), rng());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let mut theta = 0.0;
+        let mut out = Vec::new();
+        let segments = [speed, 0.0, -speed, 0.0, speed];
+        let lengths = [stroke_s, 3.0, stroke_s, 3.0, stroke_s];
+        for (&w, &len) in segments.iter().zip(&lengths) {
+            for _ in 0..(len * fs) as usize {
+                theta += w / fs;
+                out.push(theta + noise_deg * gauss());
+            }
+        }
+        (out, fs)
+    }
+
+    /// A potentiometer with 0.25° of white noise per sample at a slow speed: with the fixed
+    /// 10 ms smoothing the speed noise (about 1 °/s) dwarfs the dwell threshold (0.19 °/s) and
+    /// the direction flips every few milliseconds; the noise-aware smoothing finds the three
+    /// strokes.
+    #[test]
+    fn a_noisy_potentiometer_at_a_slow_speed_gives_its_strokes() {
+        let (raw, fs) = slow_strokes(0.25, 7);
+        let sigma = angle_noise_deg(&raw);
+        assert!((sigma - 0.25).abs() < 0.01, "noise estimate {sigma}");
+        let s = process(&raw, fs, &AngleConfig::default()).unwrap();
+        // Where the record starts and ends the smoothing window shrinks, and the noise may make
+        // a sliver of a pass there (under 1°, inside the diagnosis's end guards); between
+        // them, the strokes.
+        let (strokes, slivers): (Vec<Pass>, Vec<Pass>) = s
+            .passes
+            .iter()
+            .partition(|p| (p.end_deg - p.start_deg).abs() > 1.0);
+        assert!(slivers.len() <= 2, "{slivers:?}");
+        for p in &slivers {
+            assert!(p.start < 1000 || p.end + 1000 > raw.len(), "{p:?}");
+        }
+        assert_eq!(strokes.len(), 3, "{strokes:?}");
+        let dirs: Vec<Direction> = strokes.iter().map(|p| p.direction).collect();
+        assert_eq!(
+            dirs,
+            [Direction::Forward, Direction::Reverse, Direction::Forward]
+        );
+        for p in &strokes {
+            assert!(
+                ((p.end_deg - p.start_deg).abs() - 60.0).abs() < 1.0,
+                "{p:?}"
+            );
+        }
+        assert!(s.smoothing_half_width > 1000, "{}", s.smoothing_half_width);
+        // The fixed smoothing alone: the failure this guards against.
+        let h = smoothing_half_width(&AngleConfig::default(), fs, raw.len());
+        let smoothed = centred_moving_average(&centred_moving_average(&unwrap_deg(&raw).0, h), h);
+        let speed = centred_speed(&smoothed, fs, h);
+        let flips = speed
+            .windows(2)
+            .filter(|w| (w[0] > 0.19) != (w[1] > 0.19))
+            .count();
+        assert!(flips > 100, "{flips}");
+    }
+
+    /// A clean angle keeps the configured smoothing; so does a quantised encoder, whose second
+    /// differences are mostly zero.
+    #[test]
+    fn clean_and_quantised_angles_keep_the_configured_smoothing() {
+        let (raw, fs) = slow_strokes(0.0, 1);
+        let base = smoothing_half_width(&AngleConfig::default(), fs, raw.len());
+        assert_eq!(
+            process(&raw, fs, &AngleConfig::default())
+                .unwrap()
+                .smoothing_half_width,
+            base
+        );
+        let q = 360.0 / 4096.0;
+        let counts: Vec<f64> = raw.iter().map(|a| (a / q).round() * q).collect();
+        assert_eq!(angle_noise_deg(&counts), 0.0);
+        let s = process(&counts, fs, &AngleConfig::default()).unwrap();
+        assert_eq!(s.smoothing_half_width, base);
+        assert_eq!(s.passes.len(), 3);
+    }
+
+    /// A stop between two runs in one direction does not split the pass: the shaft carries on
+    /// over new bands.
+    #[test]
+    fn a_stop_in_one_direction_does_not_split_the_pass() {
+        let mut t = PassTracker::new();
+        let mut closed = Vec::new();
+        let mut push = |i: usize, d: Direction| {
+            let (_, done) = t.push(i, d, i as f64);
+            closed.extend(done);
+        };
+        for i in 0..100 {
+            push(i, Direction::Forward);
+        }
+        for i in 100..50_000 {
+            push(i, Direction::Dwell);
+        }
+        for i in 50_000..50_100 {
+            push(i, Direction::Forward);
+        }
+        for i in 50_100..50_200 {
+            push(i, Direction::Reverse);
+        }
+        assert_eq!(closed.len(), 1);
+        assert_eq!((closed[0].start, closed[0].end), (0, 50_100));
+        let open = t.finish().unwrap();
+        assert_eq!((open.start, open.direction), (50_100, Direction::Reverse));
     }
 }

@@ -1136,6 +1136,7 @@ mod tests {
             amplitude: 1.0,
             z,
             passes: 1,
+            recurrence: crate::peaks::Recurrence::Unchecked,
             pass_consistency: None,
             peaks: vec![],
         };

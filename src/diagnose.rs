@@ -58,7 +58,7 @@ use crate::filter::butterworth_bandpass;
 use crate::histogram::{self, AngleHistogram, HistogramConfig};
 use crate::matching::{self, GroupExtent, Hypotheses, MatchConfig, MatchResult, Verdict};
 use crate::order::{OrderAccumulator, OrderConfig, OrderEvidence};
-use crate::peaks::{self, PeakAnalysis, PeakConfig};
+use crate::peaks::{self, PeakAnalysis, PeakConfig, Recurrence};
 use crate::recording::Recording;
 use crate::severity::{self, Severity};
 
@@ -466,7 +466,13 @@ pub(crate) fn conclude(
     let peaks = peaks::require_consistency(&hist, peaks, &consistency, peak_cfg);
     let motion = summarise_motion(stats, &hist, &peaks);
     let ev = assess(cfg, &hist, &peaks, orders);
-    let explanation = explain(&ev, &peaks, &angles, &motion);
+    let explanation = explain(
+        &ev,
+        &peaks,
+        &angles,
+        &motion,
+        cfg.matching.unchecked_min_evidence,
+    );
     Diagnosis {
         verdict: ev.matching.verdict,
         explanation,
@@ -589,9 +595,9 @@ pub fn assess(
     let extents: Vec<GroupExtent> = peaks
         .groups
         .iter()
-        .map(|g| GroupExtent {
-            first_deg: g.peaks[0].angle_deg,
-            last_deg: g.peaks[g.peaks.len() - 1].angle_deg,
+        .map(|g| {
+            GroupExtent::span(g.peaks[0].angle_deg, g.peaks[g.peaks.len() - 1].angle_deg)
+                .with_recurrence(g.recurrence)
         })
         .collect();
     let covered = peaks.covered_intervals(hist);
@@ -617,7 +623,22 @@ pub fn assess(
         }
         _ => Vec::new(),
     };
-    extents.extend(companions.iter().map(|c| GroupExtent::point(c.angle_deg)));
+    // Companions were found by a targeted search, not seen to recur: they count as the record
+    // allows (unchecked where it tests recurrence).
+    let unseen = if peaks
+        .groups
+        .iter()
+        .any(|g| g.recurrence == Recurrence::Untestable)
+    {
+        Recurrence::Untestable
+    } else {
+        Recurrence::Unchecked
+    };
+    extents.extend(
+        companions
+            .iter()
+            .map(|c| GroupExtent::point(c.angle_deg).with_recurrence(unseen)),
+    );
     let matching = matching::match_hypotheses(&extents, &hyp, &covered, &cfg.matching);
     let group_confidence = confidence::groups(hist, peaks, &cfg.confidence);
     // Companions count in the verdict's confidence by their margin over their own threshold.
@@ -720,6 +741,7 @@ fn explain(
     peaks: &PeakAnalysis,
     angles: &CharacteristicAngles,
     motion: &MotionSummary,
+    unchecked_min_evidence: f64,
 ) -> String {
     let m = &ev.matching;
     let groups = &peaks.groups;
@@ -750,6 +772,20 @@ fn explain(
         )
     };
     match m.verdict {
+        Verdict::None if !groups.is_empty() => {
+            let best = m.scores.first();
+            format!(
+                "{counted} rise above the noise floor, but none was seen to recur: each lies \
+                 where a single pass, or passes in one direction only, covered the shaft, so it \
+                 cannot be told from a one-off impulse, and their spacings form no comb strong \
+                 enough to show a fault (best: {} with {:.2} nats, {:.2} needed). No fault is \
+                 named (confidence {:.2}).{orders}",
+                best.map_or("none".to_string(), |b| spoken(b.fault)),
+                best.map_or(0.0, |b| b.score),
+                unchecked_min_evidence,
+                ev.confidence
+            )
+        }
         Verdict::None => format!(
             "No band of the histogram rises significantly above the noise floor (threshold z = \
              {:.1} over {} bands), so no fault is seen over the {:.0}° of shaft angle covered \

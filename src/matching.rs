@@ -78,6 +78,11 @@
 //!
 //! # Verdict
 //! - no group: [`Verdict::None`];
+//! - groups none of which was seen to recur on a record that tests recurrence (all
+//!   [`Recurrence::Unchecked`]: each could be a one-off impulse): the fault with the most
+//!   evidence if it reaches [`MatchConfig::unchecked_min_evidence`] and beats the runner-up
+//!   by the margin, [`Verdict::Unidentified`] if it reaches it without the margin, else
+//!   [`Verdict::None`];
 //! - one group: [`Verdict::Unidentified`] (a fault is present, its type cannot be isolated —
 //!   paper section VI);
 //! - otherwise the fault with the most evidence, if it reaches
@@ -96,6 +101,7 @@
 use serde::Serialize;
 
 use crate::bearing::{BearingGeometry, CharacteristicAngles, FaultKind};
+use crate::peaks::Recurrence;
 
 /// Matching settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -118,6 +124,14 @@ pub struct MatchConfig {
     /// The best evidence must exceed the runner-up's by this much (natural log). Default
     /// ln 3 ≈ 1.1: the best comb is three times likelier.
     pub decisive_margin: f64,
+    /// On a record that tests recurrence (an oscillating stroke), when no group was seen to
+    /// recur (all [`Recurrence::Unchecked`]: at the ends of strokes, or on two passes in one
+    /// direction), a one-off impulse cannot be told from a hit by its group; only a comb can
+    /// show a fault. The verdict is then `none` unless the best comb reaches this evidence
+    /// (natural log). One-way records ([`Recurrence::Untestable`]) keep the rules above.
+    /// Default 2.0: about 7 times likelier than chance; two or three impulses that happen to
+    /// fit a comb among several reach 0.5–1.5.
+    pub unchecked_min_evidence: f64,
     /// Score factors for each covered but missing intermediate hit: outer race, inner race,
     /// ball. Default [0.25, 0.85, 0.4] (see the module docs).
     pub missing_hit_factor: [f64; 3],
@@ -132,6 +146,7 @@ impl Default for MatchConfig {
             max_multiple: 4,
             min_evidence: 1.0,
             decisive_margin: 3f64.ln(),
+            unchecked_min_evidence: 2.0,
             missing_hit_factor: [0.25, 0.85, 0.4],
         }
     }
@@ -294,22 +309,35 @@ impl Hypotheses {
     }
 }
 
-/// Where a group lies: its first and last peak, degrees.
+/// Where a group lies: its first and last peak, degrees, and whether it was seen to recur.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GroupExtent {
     /// First (lowest-angle) peak, degrees.
     pub first_deg: f64,
     /// Last (highest-angle) peak, degrees.
     pub last_deg: f64,
+    /// Whether a recurrence check passed ([`crate::peaks::Recurrence`]).
+    pub recurrence: Recurrence,
 }
 
 impl GroupExtent {
-    /// A group of one peak.
+    /// A group of one peak, seen to recur.
     pub fn point(angle_deg: f64) -> Self {
+        Self::span(angle_deg, angle_deg)
+    }
+
+    /// A group from its first to its last peak, seen to recur.
+    pub fn span(first_deg: f64, last_deg: f64) -> Self {
         Self {
-            first_deg: angle_deg,
-            last_deg: angle_deg,
+            first_deg,
+            last_deg,
+            recurrence: Recurrence::Verified,
         }
+    }
+
+    /// The same group, with another recurrence status.
+    pub fn with_recurrence(self, recurrence: Recurrence) -> Self {
+        Self { recurrence, ..self }
     }
 
     /// Midpoint, degrees.
@@ -563,13 +591,25 @@ pub fn match_hypotheses(
         combs.push(c);
     }
     scores.sort_by(|a, b| b.score.total_cmp(&a.score));
+    // Groups the record could have seen recur, and none did: a comb must show the fault.
+    let unverified = !groups.iter().any(|g| g.recurrence == Recurrence::Verified)
+        && groups.iter().any(|g| g.recurrence == Recurrence::Unchecked);
+    let (best, second) = (scores[0], scores[1].score);
+    let decisive = best.score - second >= cfg.decisive_margin;
     let verdict = match groups.len() {
         0 => Verdict::None,
+        _ if unverified => {
+            if best.score < cfg.unchecked_min_evidence {
+                Verdict::None
+            } else if decisive {
+                best.fault.into()
+            } else {
+                Verdict::Unidentified
+            }
+        }
         1 => Verdict::Unidentified,
         _ => {
-            let best = scores[0];
-            let second = scores[1].score;
-            if best.score >= cfg.min_evidence && best.score - second >= cfg.decisive_margin {
+            if best.score >= cfg.min_evidence && decisive {
                 best.fault.into()
             } else {
                 Verdict::Unidentified
@@ -855,13 +895,7 @@ mod tests {
     #[test]
     fn a_missing_entry_peak_is_matched_exit_to_exit() {
         // Group 0 has entry and exit 6° apart; group 1 shows only its exit.
-        let groups = [
-            GroupExtent {
-                first_deg: -74.5,
-                last_deg: -68.5,
-            },
-            GroupExtent::point(33.5),
-        ];
+        let groups = [GroupExtent::span(-74.5, -68.5), GroupExtent::point(33.5)];
         let r = match_groups(&groups, &angles(), &[], &MatchConfig::default());
         assert_eq!(r.verdict, Verdict::OuterRace);
         assert!((r.matches[0].spacing_deg - 102.0).abs() < 1e-9);
@@ -991,16 +1025,7 @@ mod tests {
         // first, but its last peak less half the entry–exit width still lies on the comb.
         let cfg = MatchConfig::default();
         let h = paper_hypotheses(&cfg);
-        let groups = [
-            GroupExtent {
-                first_deg: 0.5,
-                last_deg: 7.5,
-            },
-            GroupExtent {
-                first_deg: 97.5,
-                last_deg: 109.5,
-            },
-        ];
+        let groups = [GroupExtent::span(0.5, 7.5), GroupExtent::span(97.5, 109.5)];
         let r = match_hypotheses(&groups, &h, &[[0.0, 144.0]], &cfg);
         assert_eq!(r.verdict, Verdict::OuterRace, "{:?}", r.scores);
         let comb = r.comb(FaultKind::OuterRace).unwrap();
@@ -1177,5 +1202,59 @@ mod tests {
             "{c:?} {best:?}"
         );
         assert!((c.residual_deg.unwrap() - (best.0 / 4.0).sqrt()).abs() < 1e-3);
+    }
+
+    /// On a record that tests recurrence, groups none of which was seen to recur need a comb
+    /// of `unchecked_min_evidence`; a lone one is no evidence of a fault. One-way records
+    /// (untestable) and verified groups keep the ordinary rules.
+    #[test]
+    fn unverified_groups_need_a_stronger_comb() {
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        let verdict = |groups: &[GroupExtent]| match_hypotheses(groups, &h, &[], &cfg).verdict;
+        for (r, lone) in [
+            (Recurrence::Verified, Verdict::Unidentified),
+            (Recurrence::Untestable, Verdict::Unidentified),
+            (Recurrence::Unchecked, Verdict::None),
+        ] {
+            assert_eq!(
+                verdict(&[GroupExtent::point(40.5).with_recurrence(r)]),
+                lone,
+                "{r:?}"
+            );
+        }
+        // One outer-race angle apart on an empty record: about 2.6 nats, enough either way.
+        let pair = [
+            GroupExtent::point(0.5).with_recurrence(Recurrence::Unchecked),
+            GroupExtent::point(102.5).with_recurrence(Recurrence::Unchecked),
+        ];
+        let m = match_hypotheses(&pair, &h, &[], &cfg);
+        assert!(
+            m.scores[0].score > cfg.unchecked_min_evidence,
+            "{:?}",
+            m.scores
+        );
+        assert_eq!(m.verdict, Verdict::OuterRace);
+        // The same pair with a stricter bar: not enough without recurrence, but enough for
+        // groups that recur.
+        let strict = MatchConfig {
+            unchecked_min_evidence: m.scores[0].score + 0.5,
+            ..cfg
+        };
+        assert_eq!(
+            match_hypotheses(&pair, &h, &[], &strict).verdict,
+            Verdict::None
+        );
+        let verified = pair.map(|g| g.with_recurrence(Recurrence::Verified));
+        assert_eq!(
+            match_hypotheses(&verified, &h, &[], &strict).verdict,
+            Verdict::OuterRace
+        );
+        // One verified group among them is enough to lift the bar.
+        let mixed = [pair[0], verified[1]];
+        assert_eq!(
+            match_hypotheses(&mixed, &h, &[], &strict).verdict,
+            Verdict::OuterRace
+        );
     }
 }

@@ -59,8 +59,18 @@
 //! passes cover a peak's band, the histogram with each band's strongest pass (two of four or more)
 //! left out ([`AngleHistogram::trimmed`]) is standardised like the combined one, and the peak
 //! is kept only if it reaches [`PeakConfig::strongest_pass_out_z`] (default 2) within its
-//! band ± 1. A fault hit recurs on the passes that remain and keeps most of its height; a
-//! coincidence of one or two impulses is removed whole.
+//! band ± 1, and [`PeakConfig::strongest_pass_out_ratio`] (default 0.4) of its combined z. A
+//! fault hit recurs on the passes that remain and keeps most of its z (about √((n − k)/n) with
+//! k of n passes left out); a coincidence of one or two impulses is removed whole, or leaves
+//! the weaker impulse of a coincidence, a small part of the combined z.
+//!
+//! # Recurrence of a peak
+//! Each peak records whether a check could test it ([`Recurrence`]): `Verified` where both
+//! directions or at least three passes cover its band, `Unchecked` where neither does although
+//! the checks apply over at least half of the record's bands (the ends of strokes), and
+//! `Untestable` on records where they apply over less than half (one-way rotation, or the
+//! checks turned off). [`crate::matching`] asks more of groups that could have been seen to
+//! recur and were not.
 //!
 //! # Groups
 //! A spall gives two hits close together, the entry and the exit (paper Fig. 17: bands 27 and
@@ -107,6 +117,12 @@ pub struct PeakConfig {
     /// the peak is dropped as an impulse that struck during one pass (see the module docs).
     /// `f64::NEG_INFINITY` turns the check off. Default 2.0.
     pub strongest_pass_out_z: f64,
+    /// Recurrence with the strongest passes left out, relative part: the trimmed z must also
+    /// reach this fraction of the peak's combined z. A hit that recurs keeps most of its z
+    /// (about √((n − k)/n) of it with k of n passes left out); a one-off impulse of combined
+    /// z = 20 leaves noise (z ≈ 2) and is dropped. 0 turns this part off. Default 0.4 (a
+    /// sweep of 0.25 and 0.4 on the dev set: false alarms 0.22 → 0.15, isolation 0.56 → 0.54).
+    pub strongest_pass_out_ratio: f64,
     /// Cross-pass consistency, applied by [`require_consistency`] (see
     /// [`crate::consistency`]). Default [`ConsistencyConfig::default`].
     pub pass_consistency: ConsistencyConfig,
@@ -123,6 +139,7 @@ impl Default for PeakConfig {
             min_prominence: 0.05,
             direction_consistency_z: 2.0,
             strongest_pass_out_z: 2.0,
+            strongest_pass_out_ratio: 0.4,
             pass_consistency: ConsistencyConfig::default(),
         }
     }
@@ -139,6 +156,24 @@ pub struct Peak {
     pub amplitude: f64,
     /// Robust z-score.
     pub z: f64,
+    /// Whether a recurrence check could test the peak.
+    pub recurrence: Recurrence,
+}
+
+/// Whether a peak was seen to recur across passes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Recurrence {
+    /// A recurrence check applied and passed: both directions cover the band, or at least three
+    /// passes do (see the module docs).
+    Verified,
+    /// No check could apply to this band (the end of a stroke, two passes in one direction),
+    /// although they apply over most of the record: the peak may be a one-off impulse.
+    Unchecked,
+    /// The record tests recurrence over less than half of its bands (one-way rotation over a
+    /// few turns, or the checks turned off): only the spacing of the groups can tell hits from
+    /// impulses ([`crate::matching`]).
+    Untestable,
 }
 
 /// A group of peaks: the entry and exit of one spall, or a single hit.
@@ -154,6 +189,8 @@ pub struct PeakGroup {
     pub z: f64,
     /// Passes that covered the group's centre.
     pub passes: u32,
+    /// [`Recurrence::Verified`] when any of its peaks is.
+    pub recurrence: Recurrence,
     /// Cross-pass consistency of the group's most consistent peak (`k` of `n` passes), when
     /// [`require_consistency`] ran.
     pub pass_consistency: Option<BandConsistency>,
@@ -454,28 +491,32 @@ fn trimmed_z(h: &AngleHistogram, min_count: f64, half: usize) -> Vec<Option<f64>
     standardise(n, &tested, |k| h.trimmed[k], |k| h.trimmed_terms[k], half)
 }
 
-/// True unless the bands `band ± 1` that at least three passes cover all stay below `z_min` with
-/// their strongest pass left out.
-fn recurs_without_strongest_pass(band: usize, trimmed: &[Option<f64>], z_min: f64) -> bool {
+/// Whether any band of `band ± 1` that at least three passes cover reaches `z_min` with its
+/// strongest pass left out; `None` when no such band is covered by three passes (no test).
+fn recurs_without_strongest_pass(band: usize, trimmed: &[Option<f64>], z_min: f64) -> Option<bool> {
     let lo = band.saturating_sub(1);
     let hi = (band + 1).min(trimmed.len().saturating_sub(1));
-    let best = trimmed[lo..=hi]
+    trimmed
+        .get(lo..=hi)?
         .iter()
         .flatten()
         .cloned()
-        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))));
-    best.map_or(true, |z| z >= z_min)
+        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
+        .map(|z| z >= z_min)
 }
 
-/// True when every direction that covers the bands `first_band ..= last_band` (± 1) reaches
-/// `z_min` there.
+/// Whether both directions reach `z_min` over the bands `first_band ..= last_band` (± 1);
+/// `None` when one direction does not cover them (no test).
 fn consistent_across_directions(
     first_band: usize,
     last_band: usize,
     rows: &[Vec<Option<f64>>; 2],
     z_min: f64,
-) -> bool {
+) -> Option<bool> {
     let n = rows[0].len();
+    if n == 0 {
+        return None;
+    }
     let lo = first_band.saturating_sub(1);
     let hi = (last_band + 1).min(n.saturating_sub(1));
     let best: Vec<Option<f64>> = rows
@@ -489,8 +530,8 @@ fn consistent_across_directions(
         })
         .collect();
     match (best[0], best[1]) {
-        (Some(a), Some(b)) => a >= z_min && b >= z_min,
-        _ => true,
+        (Some(a), Some(b)) => Some(a >= z_min && b >= z_min),
+        _ => None,
     }
 }
 
@@ -592,19 +633,51 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     } else {
         Vec::new()
     };
+    // Whether the record can test recurrence: over at least half of its tested bands, one of
+    // the checks applies.
+    let applies = |k: usize| {
+        let lo = k.saturating_sub(1);
+        let window = |r: &Vec<Option<f64>>| {
+            r.get(lo..=(k + 1).min(n - 1))
+                .is_some_and(|w| w.iter().any(Option::is_some))
+        };
+        (window(&rows[0]) && window(&rows[1])) || window(&trimmed)
+    };
+    let testable = tested.iter().filter(|&&k| applies(k)).count();
+    let untested = if 2 * testable >= tested.len() && testable > 0 {
+        Recurrence::Unchecked
+    } else {
+        Recurrence::Untestable
+    };
     for &k in &tested {
         if z[k] <= band_threshold[k] || h.normalised[k] - baseline_amplitude(k) < cfg.min_prominence
         {
             continue;
         }
-        if check_directions
-            && !consistent_across_directions(k, k, &rows, cfg.direction_consistency_z)
-        {
+        let directions = if check_directions {
+            consistent_across_directions(k, k, &rows, cfg.direction_consistency_z)
+        } else {
+            None
+        };
+        if directions == Some(false) {
             continue;
         }
-        if check_trimmed && !recurs_without_strongest_pass(k, &trimmed, cfg.strongest_pass_out_z) {
+        let trimmed_min = cfg
+            .strongest_pass_out_z
+            .max(cfg.strongest_pass_out_ratio * z[k]);
+        let without_strongest = if check_trimmed {
+            recurs_without_strongest_pass(k, &trimmed, trimmed_min)
+        } else {
+            None
+        };
+        if without_strongest == Some(false) {
             continue;
         }
+        let recurrence = if directions.is_some() || without_strongest.is_some() {
+            Recurrence::Verified
+        } else {
+            untested
+        };
         let left = if k > 0 { h.normalised[k - 1] } else { f64::MIN };
         let right = if k + 1 < n {
             h.normalised[k + 1]
@@ -619,6 +692,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
             angle_deg: h.centre_deg(k),
             amplitude: h.normalised[k],
             z: z[k],
+            recurrence,
         };
         match peaks.last_mut() {
             Some(last) if k - last.band <= 2 => {
@@ -679,6 +753,11 @@ fn group_peaks(
             amplitude: current.iter().map(|p| p.amplitude).fold(0.0, f64::max),
             z: current.iter().map(|p| p.z).fold(f64::MIN, f64::max),
             passes: h.passes[band],
+            recurrence: if current.iter().any(|p| p.recurrence == Recurrence::Verified) {
+                Recurrence::Verified
+            } else {
+                current[0].recurrence
+            },
             pass_consistency,
             peaks: std::mem::take(current),
         });
@@ -911,6 +990,18 @@ mod tests {
         spike_pass: usize,
         seed: u64,
     ) -> AngleHistogram {
+        spiked_passes_hist(directions, hit, &[(spike_pass, spike)], |u| u, seed)
+    }
+
+    /// As [`passes_hist`], with impulses of the given heights at 120.5° on the given passes,
+    /// and the noise `noise(u)` of a uniform `u` in [0, 1).
+    fn spiked_passes_hist(
+        directions: &[Direction],
+        hit: f64,
+        spikes: &[(usize, f64)],
+        noise: fn(f64) -> f64,
+        seed: u64,
+    ) -> AngleHistogram {
         let mut next = crate::testutil::uniform_lcg(seed);
         let per_pass = 20_000;
         let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
@@ -923,12 +1014,16 @@ mod tests {
                 } else {
                     a
                 };
-                let mut x = next();
+                let mut x = noise(next());
                 if (a - 50.5).abs() < 0.02 {
                     x += hit;
                 }
-                if p == spike_pass && (a - 120.5).abs() < 0.02 {
-                    x += spike;
+                if (a - 120.5).abs() < 0.02 {
+                    x += spikes
+                        .iter()
+                        .filter(|&&(sp, _)| sp == p)
+                        .map(|&(_, h)| h)
+                        .sum::<f64>();
                 }
                 angle.push(a);
                 amp.push(x);
@@ -1025,5 +1120,67 @@ mod tests {
         h.normalised[100] = 10.0;
         let a = find(&h, &PeakConfig::default());
         assert!(a.peaks.iter().all(|p| p.band != 100));
+    }
+
+    /// Three forward passes of Rayleigh noise (an envelope's): a hit of 5 on each, and two
+    /// impulses that happen to strike the same band on two passes (16 and 6). Leaving the strongest pass out keeps the weaker impulse,
+    /// well above z = 2; only the relative part of the check
+    /// ([`PeakConfig::strongest_pass_out_ratio`]) sees that the band lost most of its z.
+    #[test]
+    fn two_coincident_impulses_are_dropped_by_the_relative_check() {
+        let at =
+            |a: &PeakAnalysis, deg: f64| a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0);
+        for seed in 1..6 {
+            let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
+            let h = spiked_passes_hist(
+                &[Direction::Forward; 3],
+                5.0,
+                &[(0, 16.0), (1, 6.0)],
+                rayleigh,
+                seed,
+            );
+            let absolute_only = PeakConfig {
+                strongest_pass_out_ratio: 0.0,
+                ..PeakConfig::default()
+            };
+            let kept = find(&h, &absolute_only);
+            assert!(
+                at(&kept, 50.5) && at(&kept, 120.5),
+                "{seed}: {:?}",
+                kept.groups
+            );
+            let checked = find(&h, &PeakConfig::default());
+            assert!(at(&checked, 50.5), "{seed}: {:?}", checked.groups);
+            assert!(!at(&checked, 120.5), "{seed}: {:?}", checked.groups);
+        }
+    }
+
+    #[test]
+    fn recurrence_is_verified_where_a_check_applies_and_untestable_on_one_way_data() {
+        let h = oscillating_hist(2.0, 0.0, 4);
+        let a = find(&h, &PeakConfig::default());
+        let g = a
+            .groups
+            .iter()
+            .find(|g| (g.angle_deg - 50.5).abs() < 1.0)
+            .unwrap();
+        assert_eq!(g.recurrence, Recurrence::Verified);
+        // With the checks off nothing is verified, and the record counts as untestable.
+        let off = PeakConfig {
+            direction_consistency_z: f64::NEG_INFINITY,
+            strongest_pass_out_z: f64::NEG_INFINITY,
+            ..PeakConfig::default()
+        };
+        let a = find(&h, &off);
+        assert!(a
+            .groups
+            .iter()
+            .all(|g| g.recurrence == Recurrence::Untestable));
+        let one_way = find(&noisy_hist(&[(80.5, 0.6)], 9), &PeakConfig::default());
+        assert!(!one_way.groups.is_empty());
+        assert!(one_way
+            .groups
+            .iter()
+            .all(|g| g.recurrence == Recurrence::Untestable));
     }
 }

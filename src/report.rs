@@ -67,6 +67,11 @@ pub struct GroupJson {
     pub recurrence: f64,
     /// Forward/reverse balance, where both directions cover the group.
     pub direction_balance: Option<f64>,
+    /// Whether the group was seen to recur: `verified` (a recurrence check applied and
+    /// passed), `unchecked` (none could apply to its bands, although the record tests
+    /// recurrence elsewhere) or `untestable` (a record that tests recurrence over less than
+    /// half of its bands, such as one-way rotation); see [`crate::peaks::Recurrence`].
+    pub recurrence_check: crate::peaks::Recurrence,
     /// Cross-pass consistency: `passes_hit` of `passes`, the binomial tail and the verdict
     /// (`consistent`, `inconsistent`, `undetermined` under 3 passes); see
     /// [`crate::consistency`].
@@ -303,6 +308,7 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
                 significance: c.map_or(0.0, |c| c.significance),
                 recurrence: c.map_or(0.0, |c| c.recurrence),
                 direction_balance: c.and_then(|c| c.direction_balance),
+                recurrence_check: g.recurrence,
                 pass_consistency: g.pass_consistency,
             })
             .collect(),

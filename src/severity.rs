@@ -195,6 +195,7 @@ mod tests {
             amplitude: 1.0,
             z: 10.0,
             passes: 2,
+            recurrence: crate::peaks::Recurrence::Verified,
             pass_consistency: None,
             peaks: peaks_deg
                 .iter()
@@ -203,6 +204,7 @@ mod tests {
                     angle_deg: a,
                     amplitude: 1.0,
                     z: 10.0,
+                    recurrence: crate::peaks::Recurrence::Verified,
                 })
                 .collect(),
         }

@@ -465,14 +465,16 @@ impl StreamDiagnoser {
         } else {
             1.0
         };
-        let half_width = angle::smoothing_half_width(&cfg.angle, fs, n_known);
+        // The prefix's smoothing: the noise that sets it is estimated on the same first
+        // samples as for a whole record (`angle::NOISE_ESTIMATE_SAMPLES`).
+        let half_width = shaft.smoothing_half_width;
         let core = self.stream.chunk_samples;
         self.running = Some(Running {
             filter: ZeroPhaseStream::new(filter, core),
             amplitude: AmplitudeStream::new(cfg.amplitude),
             angle: SmoothedAngleStream::new(half_width, fs, core),
             threshold_deg_s: shaft.dwell_threshold_deg_s,
-            passes: PassTracker::new(fs),
+            passes: PassTracker::new(),
             histogram: HistogramAccumulator::new(&cfg.histogram, chunk_len)?,
             orders: order_accumulator(&cfg.geometry, &cfg.order)?,
             consistency: ConsistencyAccumulator::new(cfg.histogram.bin_width_deg)?,
@@ -619,17 +621,20 @@ mod tests {
     use crate::Recording;
 
     /// A shaft reversing at nearly every sample, as found by fuzzing (2000 such samples took
-    /// 1.3 s): `n` samples at 1 kHz of random steps of up to ±20° with no angle smoothing,
-    /// random acceleration, bands of 1°, and so thousands of tiny passes over a range of a
-    /// few hundred degrees. Each band then holds a different small number of pass maxima,
+    /// 1.3 s): `n` samples at 1 kHz of a zigzag turning every third sample with no angle
+    /// smoothing, random acceleration, bands of 1°, and so thousands of tiny passes over a
+    /// range of a thousand degrees. Each band then holds a different small number of pass maxima,
     /// whose peak thresholds ([`crate::peaks::gumbel_mean_z_quantile`]) were computed afresh
     /// for every band and call.
     fn reversing(n: usize) -> (Recording, DiagnoseConfig) {
         let mut rng = crate::testutil::uniform_lcg(5);
         let mut a = 0.0;
+        // A zigzag of 10° steps that turns every third sample, drifting 0.02° a sample: steps
+        // this regular have zero second differences between the turns, so the angle does not
+        // look noisy and the smoothing stays off (`angle::smoothing_half_width_for_noise`).
         let shaft_angle_deg: Vec<f64> = (0..n)
-            .map(|_| {
-                a += 20.0 * (2.0 * rng() - 1.0) + 0.02;
+            .map(|i| {
+                a += if (i / 3) % 2 == 0 { 10.0 } else { -10.0 } + 0.02;
                 a
             })
             .collect();
