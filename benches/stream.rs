@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use angle_diag::amplitude::{amplitude, AmplitudeKind};
 use angle_diag::angle::{self, AngleConfig};
-use angle_diag::diagnose::{diagnose, BandChoice, DiagnoseConfig};
+use angle_diag::diagnose::{band_amplitude, diagnose, BandChoice, DiagnoseConfig};
 use angle_diag::filter::butterworth_bandpass;
 use angle_diag::histogram::{self, HistogramConfig};
 use angle_diag::stream::{StreamConfig, StreamDiagnoser};
@@ -48,6 +48,21 @@ fn stream(c: &mut Criterion) {
     group.bench_function("in_memory_fixed_band", |b| {
         b.iter(|| diagnose(black_box(&rec), &cfg).expect("diagnose"))
     });
+    let one = StreamConfig {
+        threads: 1,
+        ..StreamConfig::default()
+    };
+    group.bench_function("streamed_fixed_band_1thread", |b| {
+        b.iter(|| {
+            streamed_with(
+                black_box(&rec.accel),
+                &rec.shaft_angle_deg,
+                rec.sample_rate_hz,
+                &cfg,
+                &one,
+            )
+        })
+    });
     let scfg = StreamConfig::default();
     group.bench_function("streamed_fixed_band", |b| {
         b.iter(|| {
@@ -84,6 +99,21 @@ fn stream(c: &mut Criterion) {
                 .expect("histogram")
             })
         });
+        // The same stage as `diagnose` runs it: the two halves filtered together, the
+        // envelope's blocks on both cores.
+        group.bench_function(format!("filter_{}_histogram_2threads", kind.label()), |b| {
+            b.iter(|| {
+                let amp = band_amplitude(&filter, black_box(&rec.accel), kind).expect("filter");
+                histogram::build(
+                    &shaft_stage.angle_deg,
+                    &amp,
+                    &shaft_stage.direction,
+                    &shaft_stage.passes,
+                    &HistogramConfig::default(),
+                )
+                .expect("histogram")
+            })
+        });
     }
     group.finish();
 }
@@ -96,7 +126,18 @@ fn streamed(
     fs: f64,
     cfg: &DiagnoseConfig,
 ) -> angle_diag::diagnose::Diagnosis {
-    let mut s = StreamDiagnoser::new(fs, cfg, &StreamConfig::default()).expect("new");
+    streamed_with(accel, angle_deg, fs, cfg, &StreamConfig::default())
+}
+
+/// [`streamed`] with the given stream settings.
+fn streamed_with(
+    accel: &[f64],
+    angle_deg: &[f64],
+    fs: f64,
+    cfg: &DiagnoseConfig,
+    stream: &StreamConfig,
+) -> angle_diag::diagnose::Diagnosis {
+    let mut s = StreamDiagnoser::new(fs, cfg, stream).expect("new");
     for (a, g) in accel.chunks(65_536).zip(angle_deg.chunks(65_536)) {
         s.push(a, g).expect("push");
     }

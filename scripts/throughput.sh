@@ -3,6 +3,7 @@
 #
 # Usage: scripts/throughput.sh [SIZE_MB ...]   (default: 100 1000 3000)
 #        RUNS=3 scripts/throughput.sh 100
+#        BIN=/path/to/angle-diag scripts/throughput.sh 100   (another build, e.g. to compare)
 #
 # One cycle of the paper's profile (1 RPM, 144° strokes, 5 s dwells; 58 s) is synthesised at
 # 50 kHz without a time column; the cycle ends where it starts, so its rows are repeated into
@@ -16,8 +17,10 @@ RUNS=${RUNS:-3}
 SIZES=("$@")
 [ ${#SIZES[@]} -eq 0 ] && SIZES=(100 1000 3000)
 
-cargo build --release --quiet
-BIN=./target/release/angle-diag
+if [ -z "${BIN:-}" ]; then
+    cargo build --release --quiet
+    BIN=./target/release/angle-diag
+fi
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 

@@ -126,7 +126,7 @@ pub fn envelope(x: &[f64]) -> Vec<f64> {
         .expect("the default envelope configuration is valid");
     let mut out = vec![0.0; x.len()];
     detector
-        .envelope_into(x, &mut out)
+        .envelope_into_threads(x, &mut out, crate::parallel::threads())
         .expect("output buffer has the input's length");
     out
 }
@@ -335,6 +335,87 @@ impl EnvelopeDetector {
             saved_start = keep_from;
             written = keep_end;
         }
+    }
+
+    /// A detector with this one's FFT plans and taper, and buffers of its own.
+    fn fork(&self) -> EnvelopeDetector {
+        EnvelopeDetector {
+            config: self.config,
+            forward: Arc::clone(&self.forward),
+            inverse: Arc::clone(&self.inverse),
+            block: self.forward.make_input_vec(),
+            spectrum: self.forward.make_output_vec(),
+            transformed: self.inverse.make_output_vec(),
+            scratch_forward: self.forward.make_scratch_vec(),
+            scratch_inverse: self.inverse.make_scratch_vec(),
+            ramp: self.ramp.clone(),
+        }
+    }
+
+    /// The blocks of a record of `n` samples, in order, as [`EnvelopeDetector::hilbert_into`]
+    /// takes them: (start, end, first sample kept, end of the samples kept).
+    fn blocks(&self, n: usize) -> Vec<[usize; 4]> {
+        let block_len = self.config.block_len;
+        let margin = self.config.overlap;
+        let mut blocks = Vec::new();
+        let mut written = 0;
+        while written < n {
+            let start = written.saturating_sub(margin).min(n - block_len);
+            let end = start + block_len;
+            let keep_end = if end < n { end - margin } else { n };
+            blocks.push([start, end, written, keep_end]);
+            written = keep_end;
+        }
+        blocks
+    }
+
+    /// The envelope over `blocks` (consecutive, from [`EnvelopeDetector::blocks`]) of `x`
+    /// with `mean` removed, into `out`, which holds the samples they keep.
+    fn envelope_blocks(&mut self, x: &[f64], mean: f64, blocks: &[[usize; 4]], out: &mut [f64]) {
+        let n = x.len();
+        let Some(first) = blocks.first() else {
+            return;
+        };
+        let origin = first[2];
+        for &[start, end, written, keep_end] in blocks {
+            for (b, &v) in self.block.iter_mut().zip(&x[start..end]) {
+                *b = v - mean;
+            }
+            self.taper_and_transform(start > 0, end < n);
+            out[written - origin..keep_end - origin]
+                .copy_from_slice(&self.transformed[written - start..keep_end - start]);
+        }
+        magnitude_in_place(&x[origin..origin + out.len()], out);
+    }
+
+    /// [`EnvelopeDetector::envelope_into`] with the blocks shared out over two threads when
+    /// `threads` ≥ 2: bit for bit the same result (each block is computed alike, wherever it
+    /// runs).
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::Setting`] if `out.len() != x.len()`.
+    pub fn envelope_into_threads(
+        &mut self,
+        x: &[f64],
+        out: &mut [f64],
+        threads: usize,
+    ) -> Result<(), DiagnoseError> {
+        let n = x.len();
+        if threads < 2 || n <= 2 * self.config.block_len || out.len() != n {
+            return self.envelope_into(x, out);
+        }
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let blocks = self.blocks(n);
+        let (left, right) = blocks.split_at(blocks.len() / 2);
+        let (out_left, out_right) = out.split_at_mut(right[0][2]);
+        let mut other = self.fork();
+        crate::parallel::join(
+            threads,
+            || self.envelope_blocks(x, mean, left, out_left),
+            || other.envelope_blocks(x, mean, right, out_right),
+        );
+        Ok(())
     }
 
     /// Writes the Hilbert transform `H{x}` (the imaginary part of the analytic signal) into
@@ -713,6 +794,23 @@ mod tests {
             let got = hilbert_with(EnvelopeConfig::default(), &x);
             let err = max_err(&got, &naive_hilbert(&x));
             assert!(err < 1e-12, "n = {n}: {err:e}");
+        }
+    }
+
+    /// The blocks shared out over two threads give the one-thread envelope, bit for bit, on
+    /// lengths with an even and an odd number of blocks and a last block shifted left.
+    #[test]
+    fn envelope_on_two_threads_equals_one_thread_bit_for_bit() {
+        for n in [3 * 4096 + 1, 40_000, 40_001, 100_000] {
+            let x = band_noise(n, 0.05, 0.2, 1024, n as u64);
+            let mut det = EnvelopeDetector::new(SMALL).unwrap();
+            let mut one = vec![0.0; n];
+            det.envelope_into(&x, &mut one).unwrap();
+            for threads in [1, 2] {
+                let mut two = vec![0.0; n];
+                det.envelope_into_threads(&x, &mut two, threads).unwrap();
+                assert_eq!(two, one, "n = {n}, {threads} threads");
+            }
         }
     }
 

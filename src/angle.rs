@@ -104,6 +104,24 @@ impl AngleCalibration {
         };
         Ok(raw.iter().map(|&r| r * scale + offset).collect())
     }
+
+    /// [`AngleCalibration::apply`] into a caller-owned buffer (cleared first), so a stream of
+    /// chunks allocates it once.
+    ///
+    /// # Errors
+    ///
+    /// As [`AngleCalibration::apply`].
+    pub fn apply_into(&self, raw: &[f64], out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
+        self.validate()?;
+        let (scale, offset) = match self.unit {
+            AngleUnit::Degrees => (1.0, self.offset_deg),
+            AngleUnit::Radians => (180.0 / std::f64::consts::PI, self.offset_deg),
+            AngleUnit::Volts => (self.deg_per_volt.unwrap_or(1.0), self.offset_deg),
+        };
+        out.clear();
+        out.extend(raw.iter().map(|&r| r * scale + offset));
+        Ok(())
+    }
 }
 
 /// Direction of shaft rotation at one sample.

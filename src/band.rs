@@ -731,30 +731,32 @@ pub fn select_band(
     picked.push(candidates.len() - 1);
 
     let alpha = stages.peaks.false_alarm_probability / picked.len() as f64;
+    // The pairs are independent: they run on both cores (two pairs at a time, so four
+    // record-long buffers), and their results are applied in order, so the choice is the
+    // same on any number of cores.
+    let pairs: Vec<&[usize]> = picked.chunks(2).collect();
+    let band = |i: usize| [candidates[i].lo_hz, candidates[i].hi_hz];
+    let results = crate::parallel::map(&pairs, crate::parallel::threads(), |pair| match **pair {
+        [i, j] => {
+            let [a, b] =
+                analyse_band_pair(accel, sample_rate_hz, [band(i), band(j)], stages, alpha);
+            vec![(i, a), (j, b)]
+        }
+        _ => pair
+            .iter()
+            .map(|&i| {
+                (
+                    i,
+                    analyse_band(accel, sample_rate_hz, band(i), stages, alpha),
+                )
+            })
+            .collect(),
+    });
     let mut last_error = None;
-    for pair in picked.chunks(2) {
-        let band = |i: usize| [candidates[i].lo_hz, candidates[i].hi_hz];
-        let results = match *pair {
-            [i, j] => {
-                let [a, b] =
-                    analyse_band_pair(accel, sample_rate_hz, [band(i), band(j)], stages, alpha);
-                vec![(i, a), (j, b)]
-            }
-            _ => pair
-                .iter()
-                .map(|&i| {
-                    (
-                        i,
-                        analyse_band(accel, sample_rate_hz, band(i), stages, alpha),
-                    )
-                })
-                .collect(),
-        };
-        for (i, r) in results {
-            match r {
-                Ok(p) => candidates[i].evidence = Some(evidence(&p)),
-                Err(e) => last_error = Some(e),
-            }
+    for (i, r) in results.into_iter().flatten() {
+        match r {
+            Ok(p) => candidates[i].evidence = Some(evidence(&p)),
+            Err(e) => last_error = Some(e),
         }
     }
     let mut rescored: Vec<usize> = picked

@@ -54,7 +54,7 @@ use crate::companion::{self, Companion, CompanionConfig, CompanionSearch};
 use crate::confidence::{self, ConfidenceConfig, GroupConfidence};
 use crate::consistency::{ConsistencyAccumulator, PassConsistency};
 use crate::error::DiagnoseError;
-use crate::filter::butterworth_bandpass;
+use crate::filter::{butterworth_bandpass, SosFilter};
 use crate::histogram::{self, AngleHistogram, HistogramConfig};
 use crate::matching::{self, GroupExtent, Hypotheses, MatchConfig, MatchResult, Verdict};
 use crate::order::{OrderAccumulator, OrderConfig, OrderEvidence};
@@ -345,20 +345,44 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
     let n = shaft.direction.len();
     shaft.direction[..guard].fill(Direction::Dwell);
     shaft.direction[n - guard..].fill(Direction::Dwell);
-    let filtered = filter.filtfilt(&rec.accel)?;
-    let amp = amplitude(&filtered, cfg.amplitude);
-    drop(filtered);
-
-    let hist = histogram::build(
-        &shaft.angle_deg,
-        &amp,
-        &shaft.direction,
-        &shaft.passes,
-        &cfg.histogram,
-    )?;
-    let consistency = pass_consistency(&shaft, &amp, &hist, &peak_cfg)?;
-    let mut orders_acc = order_accumulator(&cfg.geometry, &cfg.order)?;
-    push_moving(&mut orders_acc, &shaft.angle_deg, &amp, &shaft.direction)?;
+    let threads = crate::parallel::threads();
+    // The pass-peak chunk length needs no amplitude: it is counted while the filter runs.
+    let (amp, chunk_len) = crate::parallel::join(
+        threads,
+        || band_amplitude(&filter, &rec.accel, cfg.amplitude),
+        || {
+            histogram::chunk_len(
+                &shaft.angle_deg,
+                &shaft.direction,
+                &shaft.passes,
+                &cfg.histogram,
+            )
+        },
+    );
+    let amp = amp?;
+    // The histogram, and the per-pass and order accumulators, read the same samples.
+    let (hist, accumulators) = crate::parallel::join(
+        threads,
+        || {
+            histogram::build_with_chunk_len(
+                &shaft.angle_deg,
+                &amp,
+                &shaft.direction,
+                &shaft.passes,
+                &cfg.histogram,
+                chunk_len?,
+            )
+        },
+        || -> Result<_, DiagnoseError> {
+            let consistency =
+                pass_consistency(&shaft, &amp, cfg.histogram.bin_width_deg, &peak_cfg)?;
+            let mut orders_acc = order_accumulator(&cfg.geometry, &cfg.order)?;
+            push_moving(&mut orders_acc, &shaft.angle_deg, &amp, &shaft.direction)?;
+            Ok((consistency, orders_acc))
+        },
+    );
+    let hist = hist?;
+    let (consistency, orders_acc) = accumulators?;
     drop(amp);
     let stats = MotionStats::of(&shaft);
     let band = BandOutcome {
@@ -377,6 +401,32 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         rec.sample_rate_hz,
         rec.len(),
     ))
+}
+
+/// The amplitude of a record band-passed by `filter`, the DSP of [`diagnose`] before the
+/// histogram: the record's two halves filtered together
+/// ([`SosFilter::filtfilt_halves_into`], whole-record `filtfilt` to about 10⁻¹⁰ of the
+/// signal's scale, twice as fast), then the amplitude, the envelope's blocks shared out over
+/// the cores ([`crate::amplitude::EnvelopeDetector::envelope_into_threads`], the same bits as
+/// on one).
+///
+/// # Errors
+///
+/// [`DiagnoseError::TooShort`] for a record shorter than the filter needs.
+pub fn band_amplitude(
+    filter: &SosFilter,
+    accel: &[f64],
+    kind: AmplitudeKind,
+) -> Result<Vec<f64>, DiagnoseError> {
+    let mut y = vec![0.0; accel.len()];
+    filter.filtfilt_halves_into(accel, &mut y)?;
+    Ok(match kind {
+        AmplitudeKind::Abs => {
+            y.iter_mut().for_each(|v| *v = v.abs());
+            y
+        }
+        AmplitudeKind::Envelope => amplitude(&y, kind),
+    })
 }
 
 /// The band used and how it was chosen.
@@ -498,10 +548,10 @@ pub(crate) fn conclude(
 fn pass_consistency(
     shaft: &angle::ShaftAngle,
     amp: &[f64],
-    hist: &AngleHistogram,
+    bin_width_deg: f64,
     peak_cfg: &PeakConfig,
 ) -> Result<PassConsistency, DiagnoseError> {
-    let mut acc = ConsistencyAccumulator::new(hist.bin_width_deg)?;
+    let mut acc = ConsistencyAccumulator::new(bin_width_deg)?;
     let n = amp.len().min(shaft.angle_deg.len());
     if shaft.passes.is_empty() {
         acc.push(&shaft.angle_deg[..n], &amp[..n], &shaft.direction[..n], 0)?;

@@ -206,6 +206,27 @@ pub fn build(
             angle: angle_deg.len(),
         });
     }
+    let chunk_len = chunk_len(angle_deg, direction, passes, cfg)?;
+    build_with_chunk_len(angle_deg, amplitude, direction, passes, cfg, chunk_len)
+}
+
+/// The chunk length [`build`] uses: M of the pass-peak statistic
+/// ([`median_samples_per_band_pass`]; the whole record is one pass when `passes` is empty),
+/// 1 for the other statistics. It does not depend on the amplitude, so it can be computed
+/// while the amplitude is.
+///
+/// # Errors
+///
+/// [`DiagnoseError::BinWidth`] for a band width outside 0.1–10°.
+pub fn chunk_len(
+    angle_deg: &[f64],
+    direction: &[Direction],
+    passes: &[Pass],
+    cfg: &HistogramConfig,
+) -> Result<f64, DiagnoseError> {
+    if cfg.statistic != BandStatistic::PassPeak {
+        return Ok(1.0);
+    }
     let whole = [Pass {
         start: 0,
         end: angle_deg.len(),
@@ -218,10 +239,41 @@ pub fn build(
     } else {
         passes
     };
-    let chunk_len = if cfg.statistic == BandStatistic::PassPeak {
-        median_samples_per_band_pass(angle_deg, direction, passes, cfg.bin_width_deg)?
+    median_samples_per_band_pass(angle_deg, direction, passes, cfg.bin_width_deg)
+}
+
+/// [`build`] with its chunk length given ([`chunk_len`]).
+///
+/// # Errors
+///
+/// As [`build`]; [`DiagnoseError::Setting`] for a chunk length that is not a finite number
+/// ≥ 1.
+pub fn build_with_chunk_len(
+    angle_deg: &[f64],
+    amplitude: &[f64],
+    direction: &[Direction],
+    passes: &[Pass],
+    cfg: &HistogramConfig,
+    chunk_len: f64,
+) -> Result<AngleHistogram, DiagnoseError> {
+    cfg.validate()?;
+    if angle_deg.len() != amplitude.len() || angle_deg.len() != direction.len() {
+        return Err(DiagnoseError::LengthMismatch {
+            accel: amplitude.len(),
+            angle: angle_deg.len(),
+        });
+    }
+    let whole = [Pass {
+        start: 0,
+        end: angle_deg.len(),
+        direction: Direction::Forward,
+        start_deg: 0.0,
+        end_deg: 0.0,
+    }];
+    let passes = if passes.is_empty() {
+        &whole[..]
     } else {
-        1.0
+        passes
     };
     let mut acc = HistogramAccumulator::new(cfg, chunk_len)?;
     for (q, p) in passes.iter().enumerate() {

@@ -16,6 +16,7 @@ pub mod histogram;
 pub mod ingest;
 pub mod matching;
 pub mod order;
+mod parallel;
 pub mod peaks;
 pub mod plot;
 pub mod recording;

@@ -27,6 +27,12 @@
 //!      ([`crate::angle::SmoothedAngleStream`]), direction against the dwell threshold, pass
 //!      segmentation ([`crate::angle::PassTracker`]);
 //!    - the end guards, and the histogram ([`crate::histogram::HistogramAccumulator`]).
+//!
+//!    The band-pass, envelope and angle smoothing run on the caller's thread; direction,
+//!    passes and the accumulators run on a second thread ([`StreamConfig::threads`]), fed the
+//!    first's outputs through a bounded channel, so the two halves of the work overlap on two
+//!    cores. Each stage still takes its samples in order, so the diagnosis is bit for bit the
+//!    one of a single thread.
 //! 3. **The tail.** Peaks, matching and the explanation run on the finished histogram, in the
 //!    same function as the in-memory diagnosis.
 //!
@@ -62,6 +68,8 @@
 //! assert_eq!(streamed.verdict, diagnose(&rec, &cfg).unwrap().verdict);
 //! ```
 
+use std::sync::mpsc;
+
 use crate::amplitude::AmplitudeStream;
 use crate::angle::{self, classify, Direction, PassTracker, SmoothedAngleStream, Unwrapper};
 use crate::consistency::ConsistencyAccumulator;
@@ -84,6 +92,11 @@ pub struct StreamConfig {
     /// Samples at the start of the recording on which the band is chosen and the dwell
     /// threshold and pass-peak chunk length are measured (see the module docs). Default 2²¹.
     pub selection_samples: usize,
+    /// Threads of the stream, capped at the cores available: 1 runs every stage on the
+    /// caller's thread; 2 runs the accumulators on a thread of their own, beside the signal
+    /// stages (see the module docs). The diagnosis is the same with either. (The band search
+    /// shares its candidates out over the cores in any case, with the same result.) Default 2.
+    pub threads: usize,
 }
 
 impl Default for StreamConfig {
@@ -91,6 +104,7 @@ impl Default for StreamConfig {
         Self {
             chunk_samples: 1 << 18,
             selection_samples: 1 << 21,
+            threads: crate::parallel::MAX_THREADS,
         }
     }
 }
@@ -251,11 +265,146 @@ impl LogMedian {
     }
 }
 
-/// The stages after the prefix.
+/// The stages after the prefix: the signal stages, which run on their own thread, and the
+/// accumulators they feed.
 struct Running {
+    upstream: Upstream,
+    sink: SinkRunner,
+}
+
+/// The stages that turn pushed samples into amplitudes and (smoothed angle, speed): each
+/// carries its state from chunk to chunk, so they run one chunk ahead of the [`Sink`], on
+/// another core (see [`StreamDiagnoser::feed`]).
+struct Upstream {
     filter: ZeroPhaseStream,
     amplitude: AmplitudeStream,
     angle: SmoothedAngleStream,
+    filtered: Vec<f64>,
+    /// The outputs of the last run, for the sink.
+    amp_new: Vec<f64>,
+    angle_new: Vec<(f64, f64)>,
+}
+
+/// The outputs of one [`Upstream`] run, for the [`Sink`]: amplitudes, (smoothed angle, speed),
+/// the number of samples pushed when they were computed, and whether the stream has ended.
+#[derive(Default)]
+struct Batch {
+    amps: Vec<f64>,
+    angles: Vec<(f64, f64)>,
+    n_total: usize,
+    eof: bool,
+}
+
+/// Where the [`Sink`] runs: on the caller's thread, or on its own, fed batches through a
+/// channel (bounded, so memory stays bounded) that it hands back emptied for reuse.
+enum SinkRunner {
+    Inline(Box<Sink>),
+    Thread {
+        tx: Option<mpsc::SyncSender<Batch>>,
+        back: mpsc::Receiver<Batch>,
+        handle: Option<std::thread::JoinHandle<Result<Sink, DiagnoseError>>>,
+    },
+}
+
+/// Batches that may wait for the sink thread: one burst of the zero-phase filter (two chunks
+/// of samples) while the sink works on the one before.
+const SINK_QUEUE_BATCHES: usize = 1;
+
+impl SinkRunner {
+    fn new(sink: Sink, sample_rate_hz: f64, threads: usize) -> Self {
+        if threads < 2 {
+            return SinkRunner::Inline(Box::new(sink));
+        }
+        let (tx, rx) = mpsc::sync_channel::<Batch>(SINK_QUEUE_BATCHES);
+        let (back_tx, back) = mpsc::channel::<Batch>();
+        let mut sink = sink;
+        let handle = std::thread::spawn(move || {
+            for mut b in rx {
+                sink.take(&mut b, sample_rate_hz)?;
+                // The stream may have ended: then the buffers are simply dropped.
+                let _ = back_tx.send(b);
+            }
+            Ok(sink)
+        });
+        SinkRunner::Thread {
+            tx: Some(tx),
+            back,
+            handle: Some(handle),
+        }
+    }
+
+    /// Hands a batch to the sink and returns an empty one to fill next.
+    fn send(&mut self, mut batch: Batch, sample_rate_hz: f64) -> Result<Batch, DiagnoseError> {
+        match self {
+            SinkRunner::Inline(sink) => {
+                sink.take(&mut batch, sample_rate_hz)?;
+                Ok(batch)
+            }
+            SinkRunner::Thread { tx, back, handle } => {
+                let sent = tx.as_ref().map(|t| t.send(batch));
+                if !matches!(sent, Some(Ok(()))) {
+                    // The sink thread stopped on an error: fetch it.
+                    tx.take();
+                    return Err(Self::join(handle).err().unwrap_or(DiagnoseError::Setting {
+                        name: "stream",
+                        value: "a stream that has ended".into(),
+                        expected: "no push after an error",
+                    }));
+                }
+                Ok(back.try_recv().unwrap_or_default())
+            }
+        }
+    }
+
+    fn join(
+        handle: &mut Option<std::thread::JoinHandle<Result<Sink, DiagnoseError>>>,
+    ) -> Result<Sink, DiagnoseError> {
+        let h = handle.take().ok_or(DiagnoseError::Setting {
+            name: "stream",
+            value: "a stream that has ended".into(),
+            expected: "no push after an error",
+        })?;
+        // A panic in the sink is a bug; pass it on.
+        h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))
+    }
+
+    /// Waits for the sink to take every batch sent, and returns it.
+    fn finish(self) -> Result<Sink, DiagnoseError> {
+        match self {
+            SinkRunner::Inline(sink) => Ok(*sink),
+            SinkRunner::Thread { tx, mut handle, .. } => {
+                drop(tx);
+                Self::join(&mut handle)
+            }
+        }
+    }
+}
+
+impl Upstream {
+    /// Runs the stages on the next samples (`eof`: the stream has ended, and they are empty).
+    fn run(&mut self, accel: &[f64], unwrapped: &[f64], eof: bool) -> Result<(), DiagnoseError> {
+        self.filtered.clear();
+        self.amp_new.clear();
+        self.angle_new.clear();
+        if eof {
+            self.filter.finish(&mut self.filtered)?;
+        } else {
+            self.filter.push(accel, &mut self.filtered)?;
+        }
+        self.amplitude.push(&self.filtered, &mut self.amp_new);
+        if eof {
+            self.amplitude.finish(&mut self.amp_new);
+            self.angle.finish(&mut self.angle_new);
+        } else {
+            self.angle.push(unwrapped, &mut self.angle_new);
+        }
+        Ok(())
+    }
+}
+
+/// Direction, passes, end guards, the motion summary and the accumulators: everything fed one
+/// sample at a time, in order.
+struct Sink {
     threshold_deg_s: f64,
     passes: PassTracker,
     histogram: HistogramAccumulator,
@@ -273,7 +422,6 @@ struct Running {
     /// is known).
     guard_start: usize,
     guard_end_max: usize,
-    filtered: Vec<f64>,
     /// Amplitudes and (smoothed angle, speed) from sample `next` on, waiting for each other.
     amp_out: Vec<f64>,
     angle_out: Vec<(f64, f64)>,
@@ -412,7 +560,7 @@ impl StreamDiagnoser {
         }
         self.feed(&[], &[], true)?;
         let n = self.pushed;
-        let run = self.running.take().expect("started above");
+        let run = self.running.take().expect("started above").sink.finish()?;
         let stats = MotionStats {
             angle_range_deg: run.range,
             median_speed_deg_s: run.speeds.median(),
@@ -468,33 +616,43 @@ impl StreamDiagnoser {
         let half_width = angle::smoothing_half_width(&cfg.angle, fs, n_known);
         let core = self.stream.chunk_samples;
         self.running = Some(Running {
-            filter: ZeroPhaseStream::new(filter, core),
-            amplitude: AmplitudeStream::new(cfg.amplitude),
-            angle: SmoothedAngleStream::new(half_width, fs, core),
-            threshold_deg_s: shaft.dwell_threshold_deg_s,
-            passes: PassTracker::new(fs),
-            histogram: HistogramAccumulator::new(&cfg.histogram, chunk_len)?,
-            orders: order_accumulator(&cfg.geometry, &cfg.order)?,
-            consistency: ConsistencyAccumulator::new(cfg.histogram.bin_width_deg)?,
-            band: BandOutcome {
-                band_hz,
-                band_source,
-                band_selection,
+            upstream: Upstream {
+                filter: ZeroPhaseStream::new(filter, core),
+                amplitude: AmplitudeStream::new(cfg.amplitude),
+                angle: SmoothedAngleStream::new(half_width, fs, core),
+                filtered: Vec::new(),
+                amp_new: Vec::new(),
+                angle_new: Vec::new(),
             },
-            peak_cfg,
-            guard_start,
-            guard_end_max,
-            filtered: Vec::new(),
-            amp_out: Vec::new(),
-            angle_out: Vec::new(),
-            moving: (Vec::new(), Vec::new(), Vec::new()),
-            moving_pass: 0,
-            next: 0,
-            dwell: 0,
-            range: [f64::INFINITY, f64::NEG_INFINITY],
-            speeds: LogMedian::new(),
-            by_direction: [0, 0],
-            travel_deg: 0.0,
+            sink: SinkRunner::new(
+                Sink {
+                    threshold_deg_s: shaft.dwell_threshold_deg_s,
+                    passes: PassTracker::new(fs),
+                    histogram: HistogramAccumulator::new(&cfg.histogram, chunk_len)?,
+                    orders: order_accumulator(&cfg.geometry, &cfg.order)?,
+                    consistency: ConsistencyAccumulator::new(cfg.histogram.bin_width_deg)?,
+                    band: BandOutcome {
+                        band_hz,
+                        band_source,
+                        band_selection,
+                    },
+                    peak_cfg,
+                    guard_start,
+                    guard_end_max,
+                    amp_out: Vec::new(),
+                    angle_out: Vec::new(),
+                    moving: (Vec::new(), Vec::new(), Vec::new()),
+                    moving_pass: 0,
+                    next: 0,
+                    dwell: 0,
+                    range: [f64::INFINITY, f64::NEG_INFINITY],
+                    speeds: LogMedian::new(),
+                    by_direction: [0, 0],
+                    travel_deg: 0.0,
+                },
+                fs,
+                self.stream.threads.min(crate::parallel::threads()),
+            ),
         });
         drop(shaft);
         let accel = std::mem::take(&mut self.prefix_accel);
@@ -508,84 +666,110 @@ impl StreamDiagnoser {
     }
 
     /// Pushes samples through the stages and into the histogram, as far as they are final.
+    ///
+    /// The signal stages ([`Upstream`]) run here; their outputs go to the accumulators
+    /// ([`Sink`]), on a thread of their own when there are two: the zero-phase filter gives
+    /// its output in bursts of two chunks, and the sink takes one burst while the stages
+    /// compute the next. Every stage still sees its samples in order, so the result is the
+    /// same as one after the other, on any number of cores.
     fn feed(&mut self, accel: &[f64], unwrapped: &[f64], eof: bool) -> Result<(), DiagnoseError> {
         let n_total = self.pushed;
+        let fs = self.sample_rate_hz;
         let run = self.running.as_mut().expect("started");
-        run.filtered.clear();
-        if eof {
-            run.filter.finish(&mut run.filtered)?;
-        } else {
-            run.filter.push(accel, &mut run.filtered)?;
+        run.upstream.run(accel, unwrapped, eof)?;
+        if run.upstream.amp_new.is_empty() && run.upstream.angle_new.is_empty() && !eof {
+            return Ok(());
         }
-        // `amp_out` and `angle_out` hold the stages' outputs from sample `next` on; the two
-        // stages run ahead of each other by different amounts.
-        run.amplitude.push(&run.filtered, &mut run.amp_out);
-        if eof {
-            run.amplitude.finish(&mut run.amp_out);
-        }
-        if eof {
-            run.angle.finish(&mut run.angle_out);
-        } else {
-            run.angle.push(unwrapped, &mut run.angle_out);
-        }
-
-        // Samples in the last guard are only known once the length is; hold them back.
-        let (limit, guard_end) = if eof {
-            let g = end_guard_samples(run.band.band_hz[0], self.sample_rate_hz, n_total);
-            (n_total, g)
-        } else {
-            (n_total.saturating_sub(run.guard_end_max), run.guard_end_max)
+        let batch = Batch {
+            amps: std::mem::take(&mut run.upstream.amp_new),
+            angles: std::mem::take(&mut run.upstream.angle_new),
+            n_total,
+            eof,
         };
-        let ready = run.amp_out.len().min(run.angle_out.len());
-        let count = ready.min(limit.saturating_sub(run.next));
-        let amps = std::mem::take(&mut run.amp_out);
-        let angles = std::mem::take(&mut run.angle_out);
-        for (&amp, &(angle_deg, speed)) in amps[..count].iter().zip(&angles[..count]) {
-            let i = run.next;
-            let dir = classify(speed, run.threshold_deg_s);
-            let (pass, done) = run.passes.push(i, dir, angle_deg);
-            if let Some(p) = done {
-                run.count_pass(&p);
-            }
-            if dir == Direction::Dwell {
-                run.dwell += 1;
-                run.next += 1;
-                continue;
-            }
-            // Before the end, `limit` keeps every sample clear of the last guard.
-            if i < run.guard_start || (eof && i + guard_end >= n_total) {
-                run.next += 1;
-                continue;
-            }
-            run.range[0] = run.range[0].min(angle_deg);
-            run.range[1] = run.range[1].max(angle_deg);
-            run.speeds.push(speed.abs());
-            let pass = pass.expect("a moving sample has a pass");
-            run.histogram.push(angle_deg, amp, dir, pass);
-            if pass != run.moving_pass {
-                run.flush_moving()?;
-                run.moving_pass = pass;
-            }
-            run.moving.0.push(angle_deg);
-            run.moving.1.push(amp);
-            run.moving.2.push(dir);
-            run.next += 1;
-        }
-        run.amp_out = amps;
-        run.amp_out.drain(..count);
-        run.angle_out = angles;
-        run.angle_out.drain(..count);
-        run.flush_moving()?;
-        if eof {
-            if let Some(p) = run.passes.finish() {
-                run.count_pass(&p);
-            }
-        }
+        let empty = run.sink.send(batch, fs)?;
+        run.upstream.amp_new = empty.amps;
+        run.upstream.angle_new = empty.angles;
         Ok(())
     }
 }
 
-impl Running {
+impl Sink {
+    /// Takes a batch (leaving its buffers empty): every sample in it that is final goes in.
+    fn take(&mut self, b: &mut Batch, sample_rate_hz: f64) -> Result<(), DiagnoseError> {
+        self.amp_out.extend_from_slice(&b.amps);
+        self.angle_out.extend_from_slice(&b.angles);
+        b.amps.clear();
+        b.angles.clear();
+        self.consume(b.n_total, sample_rate_hz, b.eof)?;
+        if b.eof {
+            if let Some(p) = self.passes.finish() {
+                self.count_pass(&p);
+            }
+        }
+        Ok(())
+    }
+
+    /// Feeds the accumulators every sample whose amplitude and angle are both known, up to
+    /// the last end guard: of `n_total` samples at the end of the stream (`eof`), else of the
+    /// longest guard.
+    fn consume(
+        &mut self,
+        n_total: usize,
+        sample_rate_hz: f64,
+        eof: bool,
+    ) -> Result<(), DiagnoseError> {
+        // Samples in the last guard are only known once the length is; hold them back.
+        let (limit, guard_end) = if eof {
+            let g = end_guard_samples(self.band.band_hz[0], sample_rate_hz, n_total);
+            (n_total, g)
+        } else {
+            (
+                n_total.saturating_sub(self.guard_end_max),
+                self.guard_end_max,
+            )
+        };
+        let ready = self.amp_out.len().min(self.angle_out.len());
+        let count = ready.min(limit.saturating_sub(self.next));
+        let amps = std::mem::take(&mut self.amp_out);
+        let angles = std::mem::take(&mut self.angle_out);
+        for (&amp, &(angle_deg, speed)) in amps[..count].iter().zip(&angles[..count]) {
+            let i = self.next;
+            let dir = classify(speed, self.threshold_deg_s);
+            let (pass, done) = self.passes.push(i, dir, angle_deg);
+            if let Some(p) = done {
+                self.count_pass(&p);
+            }
+            if dir == Direction::Dwell {
+                self.dwell += 1;
+                self.next += 1;
+                continue;
+            }
+            // Before the end, `limit` keeps every sample clear of the last guard.
+            if i < self.guard_start || (eof && i + guard_end >= n_total) {
+                self.next += 1;
+                continue;
+            }
+            self.range[0] = self.range[0].min(angle_deg);
+            self.range[1] = self.range[1].max(angle_deg);
+            self.speeds.push(speed.abs());
+            let pass = pass.expect("a moving sample has a pass");
+            self.histogram.push(angle_deg, amp, dir, pass);
+            if pass != self.moving_pass {
+                self.flush_moving()?;
+                self.moving_pass = pass;
+            }
+            self.moving.0.push(angle_deg);
+            self.moving.1.push(amp);
+            self.moving.2.push(dir);
+            self.next += 1;
+        }
+        self.amp_out = amps;
+        self.amp_out.drain(..count);
+        self.angle_out = angles;
+        self.angle_out.drain(..count);
+        self.flush_moving()
+    }
+
     /// Hands the buffered moving samples of `moving_pass` to the order and consistency
     /// accumulators.
     fn flush_moving(&mut self) -> Result<(), DiagnoseError> {

@@ -210,6 +210,7 @@ fn streaming_with_a_short_prefix_keeps_the_verdict() {
     let stream = StreamConfig {
         chunk_samples: 2048,
         selection_samples: rec.len() / 4,
+        ..StreamConfig::default()
     };
     let s = streamed(&rec, &cfg, &stream, 3333);
     assert_eq!(s.verdict, whole.verdict);
@@ -229,6 +230,7 @@ fn streaming_a_long_recording_keeps_the_verdict() {
     let stream = StreamConfig {
         chunk_samples: 8192,
         selection_samples: 1 << 20,
+        ..StreamConfig::default()
     };
     let s = streamed(&rec, &cfg, &stream, 100_000);
     assert_eq!(s.verdict, whole.verdict);
@@ -236,4 +238,32 @@ fn streaming_a_long_recording_keeps_the_verdict() {
     let diff = histogram_difference(&s, &whole);
     eprintln!("normalised histograms differ by at most {diff:e}");
     assert!(diff < 0.02, "histograms differ by {diff}");
+}
+
+/// The stages on two threads (the accumulators on their own, the band search's candidates
+/// shared out) against all of them on one: the same diagnosis to the last bit, with the
+/// automatic band chosen on a prefix a quarter of the record, pushes that do not line up with
+/// the chunks, and on one bundled recording whose selection prefix is the whole file.
+#[test]
+fn streaming_on_two_threads_equals_one_thread_bit_for_bit() {
+    let (rec, mut cfg) = long_case(40.0, 5);
+    cfg.band = BandChoice::Auto;
+    let on = |threads: usize, selection_samples: usize, rec: &Recording, cfg: &DiagnoseConfig| {
+        let stream = StreamConfig {
+            chunk_samples: 4096,
+            selection_samples,
+            threads,
+        };
+        format!("{:?}", streamed(rec, cfg, &stream, 3001))
+    };
+    let one = on(1, rec.len() / 4, &rec, &cfg);
+    assert_eq!(on(2, rec.len() / 4, &rec, &cfg), one);
+    let file = testdata(
+        "ball_oscillating.csv",
+        Some("time_s"),
+        "shaft_angle_deg",
+        AngleCalibration::default(),
+    );
+    let cfg = DiagnoseConfig::new(paper());
+    assert_eq!(on(2, 1 << 21, &file, &cfg), on(1, 1 << 21, &file, &cfg));
 }

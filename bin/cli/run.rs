@@ -114,9 +114,10 @@ fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Res
         let mut diag: Option<StreamDiagnoser> = None;
         let mut prefix = RawChunk::default();
         let mut rate = f64::NAN;
-        let push = |d: &mut StreamDiagnoser, c: &RawChunk| -> Result<()> {
-            let angle = calibration.apply(&c.angle_raw)?;
-            d.push(&c.accel, &angle)
+        let mut angle = Vec::new();
+        let mut push = |d: &mut StreamDiagnoser, accel: &[f64], raw: &[f64]| -> Result<()> {
+            calibration.apply_into(raw, &mut angle)?;
+            d.push(accel, &angle)
                 .with_context(|| path.display().to_string())
         };
         let new = |rate: f64| {
@@ -126,7 +127,7 @@ fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Res
             let (chunk, fs) = msg?;
             rate = fs;
             match diag.as_mut() {
-                Some(d) => push(d, &chunk)?,
+                Some(d) => push(d, &chunk.accel, &chunk.angle_raw)?,
                 None => {
                     // The sample rate is estimated over the first rows (exact when the file
                     // is shorter than the selection prefix).
@@ -134,8 +135,7 @@ fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Res
                     prefix.angle_raw.extend_from_slice(&chunk.angle_raw);
                     if prefix.len() >= stream.selection_samples {
                         let mut d = new(rate)?;
-                        push(&mut d, &prefix)?;
-                        prefix = RawChunk::default();
+                        push_prefix(&mut d, std::mem::take(&mut prefix), &mut push)?;
                         diag = Some(d);
                     }
                 }
@@ -147,12 +147,31 @@ fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Res
             Some(d) => d,
             None => {
                 let mut d = new(rate)?;
-                push(&mut d, &prefix)?;
+                push_prefix(&mut d, prefix, &mut push)?;
                 d
             }
         };
         d.finish().with_context(|| path.display().to_string())
     })
+}
+
+/// Calibrates a chunk's angles and pushes the chunk: (diagnoser, acceleration, raw angle).
+type PushFn<'a> = dyn FnMut(&mut StreamDiagnoser, &[f64], &[f64]) -> Result<()> + 'a;
+
+/// Pushes the selection prefix in chunks, and drops it before its last chunk, which starts
+/// the band search: the search's buffers then do not come on top of a second copy of the
+/// prefix (and of its calibrated angle).
+fn push_prefix(d: &mut StreamDiagnoser, prefix: RawChunk, push: &mut PushFn<'_>) -> Result<()> {
+    let n = prefix.len();
+    let last = n.saturating_sub(1) / CHUNK_ROWS * CHUNK_ROWS;
+    for start in (0..last).step_by(CHUNK_ROWS) {
+        let end = start + CHUNK_ROWS;
+        push(d, &prefix.accel[start..end], &prefix.angle_raw[start..end])?;
+    }
+    let tail_accel = prefix.accel[last..].to_vec();
+    let tail_raw = prefix.angle_raw[last..].to_vec();
+    drop(prefix);
+    push(d, &tail_accel, &tail_raw)
 }
 
 /// Reads a whole text file (`what` names it in errors), or standard input for `-`.

@@ -25,6 +25,7 @@ fuzz_target!(|data: &[u8]| {
     let stream = StreamConfig {
         chunk_samples: (usize::from(head[4]) + 1) * 16,
         selection_samples: (usize::from(head[5]) + 1) * 32,
+        ..StreamConfig::default()
     };
     let (accel, shaft_angle_deg) = common::decode_samples(body);
     let Ok(mut s) = StreamDiagnoser::new(sample_rate_hz, &cfg, &stream) else {
