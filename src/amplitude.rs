@@ -298,41 +298,40 @@ impl EnvelopeDetector {
         }
         let margin = self.config.overlap;
         let mean = x.iter().sum::<f64>() / n as f64;
-        // Original samples [saved_start, written), already overwritten in `x`.
+        // Original samples [saved_start, written), already overwritten in `x`: exactly those
+        // the next block reaches back to (`margin` of them, or up to a block for the last
+        // block, shifted left to end on the last sample).
         let mut saved: Vec<f64> = Vec::with_capacity(block_len);
+        let mut next_saved: Vec<f64> = Vec::with_capacity(block_len);
         let mut saved_start = 0;
         let mut written = 0;
         while written < n {
             let start = written.saturating_sub(margin).min(n - block_len);
             let end = start + block_len;
             let keep_end = if end < n { end - margin } else { n };
-            for (i, b) in (start..end).zip(self.block.iter_mut()) {
-                let v = if i < written {
-                    saved[i - saved_start]
-                } else {
-                    x[i]
-                };
+            let (old, new) = self.block.split_at_mut(written - start);
+            for (b, &v) in old.iter_mut().zip(&saved[start - saved_start..]) {
+                *b = v - mean;
+            }
+            for (b, &v) in new.iter_mut().zip(&x[written..end]) {
                 *b = v - mean;
             }
             self.taper_and_transform(start > 0, end < n);
-            // Keep the originals of the block's end for the next block, then overwrite.
-            let keep_from = keep_end.saturating_sub(block_len);
-            let mut next_saved = Vec::with_capacity(block_len);
-            for i in keep_from..keep_end {
-                next_saved.push(if i < written {
-                    saved[i - saved_start]
-                } else {
-                    x[i]
-                });
+            // Keep the originals the next block needs, then overwrite.
+            let next_start = keep_end.saturating_sub(margin).min(n - block_len);
+            next_saved.clear();
+            if next_start < written {
+                next_saved.extend_from_slice(&saved[next_start - saved_start..]);
             }
+            next_saved.extend_from_slice(&x[next_start.max(written)..keep_end]);
             for (v, &h) in x[written..keep_end]
                 .iter_mut()
                 .zip(&self.transformed[written - start..keep_end - start])
             {
                 *v = (*v * *v + h * h).sqrt();
             }
-            saved = next_saved;
-            saved_start = keep_from;
+            std::mem::swap(&mut saved, &mut next_saved);
+            saved_start = next_start;
             written = keep_end;
         }
     }

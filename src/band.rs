@@ -496,7 +496,22 @@ pub fn analyse_band(
         band_hz,
         stages,
         false_alarm_probability,
+        &[],
     )
+}
+
+/// The pass-peak chunk length ([`histogram::chunk_len`]) for each end guard, samples: it
+/// depends on the band only through the guard, which is the same for every band above
+/// 1 kHz, so the search counts it once per guard rather than once per band.
+type ChunkLens = [(usize, Result<f64, DiagnoseError>)];
+
+/// The shaft's directions with `guard` samples at each end marked as dwell.
+fn guarded_direction(shaft: &ShaftAngle, guard: usize) -> Vec<Direction> {
+    let n = shaft.direction.len();
+    let mut direction = shaft.direction.clone();
+    direction[..guard].fill(Direction::Dwell);
+    direction[n - guard..].fill(Direction::Dwell);
+    direction
 }
 
 /// [`analyse_band`] in two bands, with the two band-passes run together
@@ -507,6 +522,7 @@ fn analyse_band_pair(
     bands_hz: [[f64; 2]; 2],
     stages: &RescoreStages,
     false_alarm_probability: f64,
+    chunk_lens: &ChunkLens,
 ) -> [Result<PeakAnalysis, DiagnoseError>; 2] {
     let filters = bands_hz.map(|b| band_filter(accel, sample_rate_hz, b, stages));
     let one = |k: usize| {
@@ -535,6 +551,7 @@ fn analyse_band_pair(
             bands_hz[k],
             stages,
             false_alarm_probability,
+            chunk_lens,
         )
     })
 }
@@ -570,20 +587,29 @@ fn analyse_amplitude(
     band_hz: [f64; 2],
     stages: &RescoreStages,
     false_alarm_probability: f64,
+    chunk_lens: &ChunkLens,
 ) -> Result<PeakAnalysis, DiagnoseError> {
     let shaft = stages.shaft;
     let n = shaft.direction.len();
     let guard = end_guard_samples(band_hz[0], sample_rate_hz, n);
-    let mut direction = shaft.direction.clone();
-    direction[..guard].fill(Direction::Dwell);
-    direction[n - guard..].fill(Direction::Dwell);
-    let hist = histogram::build(
-        &shaft.angle_deg,
-        amp,
-        &direction,
-        &shaft.passes,
-        stages.histogram,
-    )?;
+    let direction = guarded_direction(shaft, guard);
+    let hist = match chunk_lens.iter().find(|(g, _)| *g == guard) {
+        Some((_, chunk_len)) => histogram::build_with_chunk_len(
+            &shaft.angle_deg,
+            amp,
+            &direction,
+            &shaft.passes,
+            stages.histogram,
+            chunk_len.clone()?,
+        ),
+        None => histogram::build(
+            &shaft.angle_deg,
+            amp,
+            &direction,
+            &shaft.passes,
+            stages.histogram,
+        ),
+    }?;
     let mut cfg = *stages.peaks;
     cfg.false_alarm_probability = false_alarm_probability;
     Ok(peaks::find(&hist, &cfg))
@@ -734,12 +760,40 @@ pub fn select_band(
     // The pairs are independent: they run on both cores (two pairs at a time, so four
     // record-long buffers), and their results are applied in order, so the choice is the
     // same on any number of cores.
+    let threads = crate::parallel::threads();
+    let n = stages.shaft.direction.len();
+    let mut guards: Vec<usize> = picked
+        .iter()
+        .map(|&i| end_guard_samples(candidates[i].lo_hz, sample_rate_hz, n))
+        .collect();
+    guards.sort_unstable();
+    guards.dedup();
+    // Only where the shaft's record matches the signal (else every band fails alike).
+    let chunk_lens: Vec<(usize, Result<f64, DiagnoseError>)> = if n == accel.len() {
+        let lens = crate::parallel::map(&guards, threads, |&g| {
+            histogram::chunk_len(
+                &stages.shaft.angle_deg,
+                &guarded_direction(stages.shaft, g),
+                &stages.shaft.passes,
+                stages.histogram,
+            )
+        });
+        guards.into_iter().zip(lens).collect()
+    } else {
+        Vec::new()
+    };
     let pairs: Vec<&[usize]> = picked.chunks(2).collect();
     let band = |i: usize| [candidates[i].lo_hz, candidates[i].hi_hz];
-    let results = crate::parallel::map(&pairs, crate::parallel::threads(), |pair| match **pair {
+    let results = crate::parallel::map(&pairs, threads, |pair| match **pair {
         [i, j] => {
-            let [a, b] =
-                analyse_band_pair(accel, sample_rate_hz, [band(i), band(j)], stages, alpha);
+            let [a, b] = analyse_band_pair(
+                accel,
+                sample_rate_hz,
+                [band(i), band(j)],
+                stages,
+                alpha,
+                &chunk_lens,
+            );
             vec![(i, a), (j, b)]
         }
         _ => pair

@@ -28,10 +28,10 @@
 //!      segmentation ([`crate::angle::PassTracker`]);
 //!    - the end guards, and the histogram ([`crate::histogram::HistogramAccumulator`]).
 //!
-//!    The band-pass, envelope and angle smoothing run on the caller's thread; direction,
-//!    passes and the accumulators run on a second thread ([`StreamConfig::threads`]), fed the
-//!    first's outputs through a bounded channel, so the two halves of the work overlap on two
-//!    cores. Each stage still takes its samples in order, so the diagnosis is bit for bit the
+//!    The band-pass and envelope run on the caller's thread; the angle smoothing, direction,
+//!    passes and the accumulators on a second thread ([`StreamConfig::threads`]), fed the
+//!    envelope and the unwrapped angles through a bounded channel, so the two halves of the
+//!    work overlap on two cores. Each stage still takes its samples in order, so the diagnosis is bit for bit the
 //!    one of a single thread.
 //! 3. **The tail.** Peaks, matching and the explanation run on the finished histogram, in the
 //!    same function as the in-memory diagnosis.
@@ -270,27 +270,28 @@ impl LogMedian {
 struct Running {
     upstream: Upstream,
     sink: SinkRunner,
+    /// An emptied batch to fill next.
+    spare: Batch,
 }
 
-/// The stages that turn pushed samples into amplitudes and (smoothed angle, speed): each
-/// carries its state from chunk to chunk, so they run one chunk ahead of the [`Sink`], on
-/// another core (see [`StreamDiagnoser::feed`]).
+/// The stages that turn pushed samples into amplitudes: each carries its state from chunk
+/// to chunk, so they run ahead of the [`Sink`], on another core (see
+/// [`StreamDiagnoser::feed`]).
 struct Upstream {
     filter: ZeroPhaseStream,
     amplitude: AmplitudeStream,
-    angle: SmoothedAngleStream,
     filtered: Vec<f64>,
-    /// The outputs of the last run, for the sink.
+    /// The output of the last run, for the sink.
     amp_new: Vec<f64>,
-    angle_new: Vec<(f64, f64)>,
 }
 
-/// The outputs of one [`Upstream`] run, for the [`Sink`]: amplitudes, (smoothed angle, speed),
-/// the number of samples pushed when they were computed, and whether the stream has ended.
+/// Work for the [`Sink`]: the amplitudes of one [`Upstream`] run, the unwrapped angles
+/// pushed with its samples, the number of samples pushed so far, and whether the stream has
+/// ended.
 #[derive(Default)]
 struct Batch {
     amps: Vec<f64>,
-    angles: Vec<(f64, f64)>,
+    unwrapped: Vec<f64>,
     n_total: usize,
     eof: bool,
 }
@@ -306,9 +307,12 @@ enum SinkRunner {
     },
 }
 
-/// Batches that may wait for the sink thread: one burst of the zero-phase filter (two chunks
-/// of samples) while the sink works on the one before.
-const SINK_QUEUE_BATCHES: usize = 1;
+/// Batches that may wait for the sink thread. The zero-phase filter gives its output in
+/// bursts of two chunks (2¹⁹ samples by default), so the signal stages must be able to run
+/// a whole burst ahead of the sink for the two to overlap: with the CLI's pushes of 2¹⁶
+/// samples, eight batches. A batch holds at most one chunk of angles (larger pushes are
+/// split), so the queue holds at most eight chunks of angles and one burst of amplitudes.
+const SINK_QUEUE_BATCHES: usize = 8;
 
 impl SinkRunner {
     fn new(sink: Sink, sample_rate_hz: f64, threads: usize) -> Self {
@@ -382,10 +386,9 @@ impl SinkRunner {
 
 impl Upstream {
     /// Runs the stages on the next samples (`eof`: the stream has ended, and they are empty).
-    fn run(&mut self, accel: &[f64], unwrapped: &[f64], eof: bool) -> Result<(), DiagnoseError> {
+    fn run(&mut self, accel: &[f64], eof: bool) -> Result<(), DiagnoseError> {
         self.filtered.clear();
         self.amp_new.clear();
-        self.angle_new.clear();
         if eof {
             self.filter.finish(&mut self.filtered)?;
         } else {
@@ -394,17 +397,15 @@ impl Upstream {
         self.amplitude.push(&self.filtered, &mut self.amp_new);
         if eof {
             self.amplitude.finish(&mut self.amp_new);
-            self.angle.finish(&mut self.angle_new);
-        } else {
-            self.angle.push(unwrapped, &mut self.angle_new);
         }
         Ok(())
     }
 }
 
-/// Direction, passes, end guards, the motion summary and the accumulators: everything fed one
-/// sample at a time, in order.
+/// The angle smoothing, direction, passes, end guards, the motion summary and the
+/// accumulators.
 struct Sink {
+    angle: SmoothedAngleStream,
     threshold_deg_s: f64,
     passes: PassTracker,
     histogram: HistogramAccumulator,
@@ -440,6 +441,8 @@ pub struct StreamDiagnoser {
     stream: StreamConfig,
     sample_rate_hz: f64,
     unwrap: Unwrapper,
+    /// The unwrapped angles of the last push (kept for its buffer).
+    unwrapped: Vec<f64>,
     prefix_accel: Vec<f64>,
     prefix_angle: Vec<f64>,
     pushed: usize,
@@ -486,6 +489,7 @@ impl StreamDiagnoser {
             stream: *stream,
             sample_rate_hz,
             unwrap: Unwrapper::default(),
+            unwrapped: Vec::new(),
             prefix_accel: Vec::new(),
             prefix_angle: Vec::new(),
             pushed: 0,
@@ -526,20 +530,22 @@ impl StreamDiagnoser {
                 index: self.pushed + i,
             });
         }
-        let unwrapped: Vec<f64> = shaft_angle_deg
-            .iter()
-            .map(|&a| self.unwrap.next(a))
-            .collect();
+        let mut unwrapped = std::mem::take(&mut self.unwrapped);
+        unwrapped.clear();
+        unwrapped.extend(shaft_angle_deg.iter().map(|&a| self.unwrap.next(a)));
         self.pushed += accel.len();
         if self.running.is_none() {
             self.prefix_accel.extend_from_slice(accel);
             self.prefix_angle.extend_from_slice(&unwrapped);
+            self.unwrapped = unwrapped;
             if self.prefix_accel.len() >= self.stream.selection_samples {
                 self.start(false)?;
             }
             return Ok(());
         }
-        self.feed(accel, &unwrapped, false)
+        let fed = self.feed(accel, &unwrapped, false);
+        self.unwrapped = unwrapped;
+        fed
     }
 
     /// Ends the stream and returns the diagnosis.
@@ -619,13 +625,13 @@ impl StreamDiagnoser {
             upstream: Upstream {
                 filter: ZeroPhaseStream::new(filter, core),
                 amplitude: AmplitudeStream::new(cfg.amplitude),
-                angle: SmoothedAngleStream::new(half_width, fs, core),
                 filtered: Vec::new(),
                 amp_new: Vec::new(),
-                angle_new: Vec::new(),
             },
+            spare: Batch::default(),
             sink: SinkRunner::new(
                 Sink {
+                    angle: SmoothedAngleStream::new(half_width, fs, core),
                     threshold_deg_s: shaft.dwell_threshold_deg_s,
                     passes: PassTracker::new(fs),
                     histogram: HistogramAccumulator::new(&cfg.histogram, chunk_len)?,
@@ -667,28 +673,30 @@ impl StreamDiagnoser {
 
     /// Pushes samples through the stages and into the histogram, as far as they are final.
     ///
-    /// The signal stages ([`Upstream`]) run here; their outputs go to the accumulators
-    /// ([`Sink`]), on a thread of their own when there are two: the zero-phase filter gives
-    /// its output in bursts of two chunks, and the sink takes one burst while the stages
-    /// compute the next. Every stage still sees its samples in order, so the result is the
+    /// The band-pass and envelope ([`Upstream`]) run here; their output and the unwrapped
+    /// angles go to the angle smoothing and the accumulators ([`Sink`]), on a thread of their
+    /// own when there are two, which take one burst of the filter while this thread computes
+    /// the next ([`SINK_QUEUE_BATCHES`]). Every stage still sees its samples in order, so the result is the
     /// same as one after the other, on any number of cores.
     fn feed(&mut self, accel: &[f64], unwrapped: &[f64], eof: bool) -> Result<(), DiagnoseError> {
         let n_total = self.pushed;
         let fs = self.sample_rate_hz;
         let run = self.running.as_mut().expect("started");
-        run.upstream.run(accel, unwrapped, eof)?;
-        if run.upstream.amp_new.is_empty() && run.upstream.angle_new.is_empty() && !eof {
-            return Ok(());
+        // Pieces of at most one chunk, so that a batch is bounded whatever the push.
+        let step = self.stream.chunk_samples;
+        let pieces = accel.len().div_ceil(step).max(1);
+        for k in 0..pieces {
+            let (a, b) = (k * step, ((k + 1) * step).min(accel.len()));
+            let last = k + 1 == pieces;
+            run.upstream.run(&accel[a..b], eof && last)?;
+            let mut batch = std::mem::take(&mut run.spare);
+            std::mem::swap(&mut batch.amps, &mut run.upstream.amp_new);
+            batch.unwrapped.clear();
+            batch.unwrapped.extend_from_slice(&unwrapped[a..b]);
+            batch.n_total = n_total;
+            batch.eof = eof && last;
+            run.spare = run.sink.send(batch, fs)?;
         }
-        let batch = Batch {
-            amps: std::mem::take(&mut run.upstream.amp_new),
-            angles: std::mem::take(&mut run.upstream.angle_new),
-            n_total,
-            eof,
-        };
-        let empty = run.sink.send(batch, fs)?;
-        run.upstream.amp_new = empty.amps;
-        run.upstream.angle_new = empty.angles;
         Ok(())
     }
 }
@@ -697,9 +705,13 @@ impl Sink {
     /// Takes a batch (leaving its buffers empty): every sample in it that is final goes in.
     fn take(&mut self, b: &mut Batch, sample_rate_hz: f64) -> Result<(), DiagnoseError> {
         self.amp_out.extend_from_slice(&b.amps);
-        self.angle_out.extend_from_slice(&b.angles);
+        if b.eof {
+            self.angle.finish(&mut self.angle_out);
+        } else {
+            self.angle.push(&b.unwrapped, &mut self.angle_out);
+        }
         b.amps.clear();
-        b.angles.clear();
+        b.unwrapped.clear();
         self.consume(b.n_total, sample_rate_hz, b.eof)?;
         if b.eof {
             if let Some(p) = self.passes.finish() {
