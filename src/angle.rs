@@ -233,19 +233,36 @@ impl Unwrapper {
 /// Centred moving average of half-width `h` samples (window 2h + 1), shrinking symmetrically
 /// at the ends so that the kernel stays centred.
 pub fn centred_moving_average(x: &[f64], h: usize) -> Vec<f64> {
+    let mut out = Vec::new();
+    centred_moving_average_into(x, h, &mut Vec::new(), &mut out);
+    out
+}
+
+/// [`centred_moving_average`] into `out` (cleared first), with `prefix` as scratch: the same
+/// arithmetic, without allocating once the buffers have grown.
+pub(crate) fn centred_moving_average_into(
+    x: &[f64],
+    h: usize,
+    prefix: &mut Vec<f64>,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
     let n = x.len();
     if h == 0 || n < 3 {
-        return x.to_vec();
+        out.extend_from_slice(x);
+        return;
     }
     // Prefix sums relative to the first value keep the sums small for long one-way rotation.
     let x0 = x[0];
-    let mut prefix = Vec::with_capacity(n + 1);
+    prefix.clear();
+    prefix.reserve(n + 1);
     prefix.push(0.0);
     let mut s = 0.0;
     for &v in x {
         s += v - x0;
         prefix.push(s);
     }
+    let prefix = &prefix[..];
     let at = |i: usize| {
         let k = h.min(i).min(n - 1 - i);
         let (lo, hi) = (i - k, i + k + 1);
@@ -254,7 +271,7 @@ pub fn centred_moving_average(x: &[f64], h: usize) -> Vec<f64> {
     // The interior, where the window is full, in a loop without the end cases (the same
     // arithmetic, but one the compiler can vectorise).
     let (a, b) = (h.min(n), n.saturating_sub(h).max(h.min(n)));
-    let mut out = Vec::with_capacity(n);
+    out.reserve(n);
     out.extend((0..a).map(at));
     let width = (2 * h + 1) as f64;
     if b > a {
@@ -266,7 +283,6 @@ pub fn centred_moving_average(x: &[f64], h: usize) -> Vec<f64> {
         );
     }
     out.extend((b..n).map(at));
-    out
 }
 
 /// Runs the angle stage on a calibrated angle.
@@ -343,6 +359,10 @@ pub struct SmoothedAngleStream {
     half_width: usize,
     sample_rate_hz: f64,
     window: crate::stream::OverlapBuffer,
+    /// Buffers reused from window to window: prefix sums, first and second smoothing pass.
+    prefix: Vec<f64>,
+    once: Vec<f64>,
+    twice: Vec<f64>,
 }
 
 impl SmoothedAngleStream {
@@ -354,6 +374,9 @@ impl SmoothedAngleStream {
             half_width,
             sample_rate_hz,
             window: crate::stream::OverlapBuffer::new(core.max(4 * margin), margin),
+            prefix: Vec::new(),
+            once: Vec::new(),
+            twice: Vec::new(),
         }
     }
 
@@ -373,15 +396,21 @@ impl SmoothedAngleStream {
         let h = self.half_width;
         while let Some(w) = self.window.next_window(eof) {
             let x = self.window.slice(&w);
-            let smoothed = centred_moving_average(&centred_moving_average(x, h), h);
-            let speed = centred_speed(&smoothed, self.sample_rate_hz, h.max(1));
-            let core = w.core_offset..w.core_offset + w.core_len;
-            out.extend(
-                smoothed[core.clone()]
-                    .iter()
-                    .copied()
-                    .zip(speed[core].iter().copied()),
-            );
+            centred_moving_average_into(x, h, &mut self.prefix, &mut self.once);
+            centred_moving_average_into(&self.once, h, &mut self.prefix, &mut self.twice);
+            let smoothed = &self.twice;
+            // The speed of the core only, as `centred_speed` computes it over the window.
+            let (n, d, fs) = (smoothed.len(), h.max(1), self.sample_rate_hz);
+            out.extend((w.core_offset..w.core_offset + w.core_len).map(|i| {
+                let a = i.saturating_sub(d);
+                let b = (i + d).min(n - 1);
+                let speed = if b == a {
+                    0.0
+                } else {
+                    (smoothed[b] - smoothed[a]) * fs / (b - a) as f64
+                };
+                (smoothed[i], speed)
+            }));
             self.window.consume(&w);
         }
     }

@@ -372,11 +372,52 @@ fn grid_levels(levels: usize) -> Vec<Level> {
     out
 }
 
+/// The STFT window of a kurtogram level of bands `width_hz` wide: bin spacing half the band
+/// width, f_s / N_w = width / 2.
+fn screen_window(sample_rate_hz: f64, width_hz: f64) -> usize {
+    ((2.0 * sample_rate_hz / width_hz).round() as usize).max(MIN_WINDOW)
+}
+
+/// The spectral kurtoses the search needs, computed once per window (several levels, the
+/// centred candidates and the wide band share windows) and on both cores.
+struct SpectralKurtoses(Vec<(usize, Vec<f64>)>);
+
+impl SpectralKurtoses {
+    /// Those of the screen's levels and of `extra` windows.
+    fn new(accel: &[f64], sample_rate_hz: f64, cfg: &BandSearchConfig, extra: &[usize]) -> Self {
+        let nyquist = sample_rate_hz / 2.0;
+        let mut windows: Vec<usize> = grid_levels(cfg.levels)
+            .iter()
+            .map(|lv| nyquist / lv.bands as f64)
+            .filter(|&width| width >= cfg.min_width_hz)
+            .map(|width| screen_window(sample_rate_hz, width))
+            .chain(extra.iter().copied())
+            .collect();
+        windows.sort_unstable();
+        windows.dedup();
+        // Longest first: the costs differ, and the last item taken decides the wait.
+        windows.reverse();
+        let sks = crate::parallel::map(&windows, crate::parallel::threads(), |&w| {
+            spectral_kurtosis(accel, w)
+        });
+        Self(windows.into_iter().zip(sks).collect())
+    }
+
+    /// The spectral kurtosis at `window` (computed here if it was not planned).
+    fn of(&self, accel: &[f64], window: usize) -> std::borrow::Cow<'_, [f64]> {
+        match self.0.iter().find(|(w, _)| *w == window) {
+            Some((_, sk)) => std::borrow::Cow::Borrowed(sk),
+            None => std::borrow::Cow::Owned(spectral_kurtosis(accel, window)),
+        }
+    }
+}
+
 /// Stage 1 only: the grid candidates with their kurtosis, and the kurtogram.
 fn screen(
     accel: &[f64],
     sample_rate_hz: f64,
     cfg: &BandSearchConfig,
+    sks: &SpectralKurtoses,
 ) -> (Vec<BandCandidate>, Vec<f64>, Array2<f64>) {
     let nyquist = sample_rate_hz / 2.0;
     let max_hi = MAX_HIGH_FRACTION * sample_rate_hz;
@@ -389,9 +430,8 @@ fn screen(
         if width < cfg.min_width_hz {
             continue;
         }
-        // Bin spacing half the band width: f_s / N_w = width / 2.
-        let window = ((2.0 * sample_rate_hz / width).round() as usize).max(MIN_WINDOW);
-        let sk = spectral_kurtosis(accel, window);
+        let window = screen_window(sample_rate_hz, width);
+        let sk = sks.of(accel, window);
         let bin_hz = sample_rate_hz / window as f64;
         for i in 0..lv.bands {
             let lo = (i as f64 * width).max(cfg.min_low_hz);
@@ -642,7 +682,13 @@ pub fn select_band(
         min_width_hz,
         ..*cfg
     };
-    let (mut candidates, levels, kurtogram) = screen(accel, sample_rate_hz, &screen_cfg);
+    let sks = SpectralKurtoses::new(
+        accel,
+        sample_rate_hz,
+        &screen_cfg,
+        &[CENTRED_WINDOW, MIN_WINDOW],
+    );
+    let (mut candidates, levels, kurtogram) = screen(accel, sample_rate_hz, &screen_cfg, &sks);
 
     // The re-score set: the best distinct grid bands by standardised kurtosis, then the wide
     // default band.
@@ -696,7 +742,7 @@ pub fn select_band(
     // its edges at fixed frequencies, so a narrow resonance often straddles two cells and
     // neither holds most of its energy.
     let hi_limit = MAX_HIGH_FRACTION * sample_rate_hz;
-    let fine_sk = spectral_kurtosis(accel, CENTRED_WINDOW);
+    let fine_sk = sks.of(accel, CENTRED_WINDOW);
     for (centre, _) in kurtosis_peaks(
         &fine_sk,
         accel.len(),
@@ -739,7 +785,7 @@ pub fn select_band(
     let (wide, _) = resolve_band(BandChoice::Default, sample_rate_hz)?;
     // The screen's estimate for the wide band, from the coarsest STFT.
     let wide_kurtosis = band_kurtosis(
-        &spectral_kurtosis(accel, MIN_WINDOW),
+        &sks.of(accel, MIN_WINDOW),
         sample_rate_hz / MIN_WINDOW as f64,
         wide,
     )
@@ -1005,7 +1051,9 @@ mod tests {
     fn screen_respects_edges_and_widths() {
         let cfg = BandSearchConfig::default();
         let fs = 20_000.0;
-        let (cands, levels, grid) = screen(&white(1 << 15, 5), fs, &cfg);
+        let x = white(1 << 15, 5);
+        let sks = SpectralKurtoses::new(&x, fs, &cfg, &[]);
+        let (cands, levels, grid) = screen(&x, fs, &cfg, &sks);
         assert_eq!(grid.nrows(), levels.len());
         assert_eq!(grid.ncols(), 3 << cfg.levels);
         assert!(!cands.is_empty());

@@ -469,8 +469,20 @@ impl HistogramAccumulator {
         })
     }
 
-    /// Grows the storage so that `band` has a slot, and returns the slot.
+    /// The slot of `band`, growing the storage when it has none.
+    #[inline]
     fn slot(&mut self, band: i64) -> usize {
+        // Nearly every sample lands in a band that already has a slot.
+        let k = band.wrapping_sub(self.base);
+        if k >= 0 && (k as usize) < self.pass_cover.len() {
+            return k as usize;
+        }
+        self.grow(band)
+    }
+
+    /// Grows the storage so that `band` has a slot, and returns the slot.
+    #[cold]
+    fn grow(&mut self, band: i64) -> usize {
         let len = self.pass_cover.len() as i64;
         if len == 0 {
             self.base = band;
