@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use angle_diag::amplitude::{amplitude, AmplitudeKind};
 use angle_diag::angle::{self, AngleConfig};
-use angle_diag::diagnose::{band_amplitude, diagnose, BandChoice, DiagnoseConfig};
+use angle_diag::diagnose::{band_histogram, diagnose, BandChoice, DiagnoseConfig};
 use angle_diag::filter::butterworth_bandpass;
 use angle_diag::histogram::{self, HistogramConfig};
 use angle_diag::stream::{StreamConfig, StreamDiagnoser};
@@ -99,16 +99,15 @@ fn stream(c: &mut Criterion) {
                 .expect("histogram")
             })
         });
-        // The same stage as `diagnose` runs it: the two halves filtered together, the
-        // envelope's blocks on both cores.
+        // The same stage as `diagnose` runs it: the two halves filtered together beside the
+        // pass-peak chunk length, the envelope's blocks on both cores.
         group.bench_function(format!("filter_{}_histogram_2threads", kind.label()), |b| {
             b.iter(|| {
-                let amp = band_amplitude(&filter, black_box(&rec.accel), kind).expect("filter");
-                histogram::build(
-                    &shaft_stage.angle_deg,
-                    &amp,
-                    &shaft_stage.direction,
-                    &shaft_stage.passes,
+                band_histogram(
+                    &filter,
+                    black_box(&rec.accel),
+                    &shaft_stage,
+                    kind,
                     &HistogramConfig::default(),
                 )
                 .expect("histogram")

@@ -80,7 +80,7 @@
 
 use std::f64::consts::PI;
 use std::fmt;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex;
@@ -176,6 +176,27 @@ impl Default for EnvelopeConfig {
     }
 }
 
+/// The block FFTs (forward, inverse) and the rising half of the taper of a configuration.
+type Plans = (
+    Arc<dyn RealToComplex<f64>>,
+    Arc<dyn ComplexToReal<f64>>,
+    Vec<f64>,
+);
+
+fn plans(config: EnvelopeConfig) -> Plans {
+    let mut planner = RealFftPlanner::<f64>::new();
+    let forward = planner.plan_fft_forward(config.block_len);
+    let inverse = planner.plan_fft_inverse(config.block_len);
+    let ramp = (0..config.overlap)
+        .map(|k| {
+            let u = k as f64 / config.overlap as f64;
+            let inner = 0.5 - 0.5 * (PI * u).cos();
+            0.5 - 0.5 * (PI * inner).cos()
+        })
+        .collect();
+    (forward, inverse, ramp)
+}
+
 /// Hilbert transform and envelope in overlapping, tapered blocks, planned once and run on any
 /// number of signals (see the module docs for the method).
 pub struct EnvelopeDetector {
@@ -245,16 +266,15 @@ impl EnvelopeDetector {
                 expected: "at least four times the overlap",
             });
         }
-        let mut planner = RealFftPlanner::<f64>::new();
-        let forward = planner.plan_fft_forward(config.block_len);
-        let inverse = planner.plan_fft_inverse(config.block_len);
-        let ramp = (0..config.overlap)
-            .map(|k| {
-                let u = k as f64 / config.overlap as f64;
-                let inner = 0.5 - 0.5 * (PI * u).cos();
-                0.5 - 0.5 * (PI * inner).cos()
-            })
-            .collect();
+        let (forward, inverse, ramp) = if config == EnvelopeConfig::default() {
+            // The default plans, made once per process: every band the search re-scores and
+            // every diagnosis uses them.
+            static DEFAULT: OnceLock<Plans> = OnceLock::new();
+            let (f, i, r) = DEFAULT.get_or_init(|| plans(EnvelopeConfig::default()));
+            (Arc::clone(f), Arc::clone(i), r.clone())
+        } else {
+            plans(config)
+        };
         Ok(EnvelopeDetector {
             block: forward.make_input_vec(),
             spectrum: forward.make_output_vec(),

@@ -429,6 +429,37 @@ pub fn band_amplitude(
     })
 }
 
+/// The filter + amplitude + histogram stage of [`diagnose`], on both cores:
+/// [`band_amplitude`], with the pass-peak chunk length ([`histogram::chunk_len`]) counted
+/// beside the filter, then the histogram. `shaft` has its end guards marked as dwell already.
+/// ([`diagnose`] runs the same pieces, with the consistency and order accumulators beside
+/// the histogram.)
+///
+/// # Errors
+///
+/// As [`band_amplitude`] and [`histogram::build`].
+pub fn band_histogram(
+    filter: &SosFilter,
+    accel: &[f64],
+    shaft: &angle::ShaftAngle,
+    kind: AmplitudeKind,
+    cfg: &HistogramConfig,
+) -> Result<AngleHistogram, DiagnoseError> {
+    let (amp, chunk_len) = crate::parallel::join(
+        crate::parallel::threads(),
+        || band_amplitude(filter, accel, kind),
+        || histogram::chunk_len(&shaft.angle_deg, &shaft.direction, &shaft.passes, cfg),
+    );
+    histogram::build_with_chunk_len(
+        &shaft.angle_deg,
+        &amp?,
+        &shaft.direction,
+        &shaft.passes,
+        cfg,
+        chunk_len?,
+    )
+}
+
 /// The band used and how it was chosen.
 pub(crate) struct BandOutcome {
     pub band_hz: [f64; 2],
@@ -862,6 +893,69 @@ fn explain(
                 runner,
                 ev.confidence
             )
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{generate, MotionProfile, SynthConfig};
+
+    /// The two-core stage ([`band_histogram`]: the halves filtered as a pair, the envelope's
+    /// blocks on two threads, the chunk length beside the filter) against the one-thread
+    /// stage (whole-record `filtfilt`, [`amplitude`], [`histogram::build`]): the same sample
+    /// counts and passes per band, and means within 10⁻⁹ of the largest.
+    #[test]
+    fn band_histogram_on_two_cores_equals_the_one_thread_stage() {
+        let synth = SynthConfig {
+            profile: MotionProfile::Trapezoidal {
+                speed_rpm: 6.0,
+                stroke_s: 4.0,
+                dwell_s: 1.0,
+                ramp_s: 0.2,
+            },
+            duration_s: 30.0,
+            sample_rate_hz: 20_000.0,
+            resonance_hz: 3000.0,
+            ..SynthConfig::default()
+        };
+        let rec = generate(&synth).unwrap().recording;
+        let fs = rec.sample_rate_hz;
+        let mut shaft = angle::process(&rec.shaft_angle_deg, fs, &AngleConfig::default()).unwrap();
+        let guard = end_guard_samples(2000.0, fs, rec.len());
+        let n = shaft.direction.len();
+        shaft.direction[..guard].fill(Direction::Dwell);
+        shaft.direction[n - guard..].fill(Direction::Dwell);
+        let filter = butterworth_bandpass(4, 2000.0, 4000.0, fs).unwrap();
+        for kind in [AmplitudeKind::Envelope, AmplitudeKind::Abs] {
+            for cfg in [
+                HistogramConfig::default(),
+                HistogramConfig {
+                    statistic: histogram::BandStatistic::Mean,
+                    ..HistogramConfig::default()
+                },
+            ] {
+                let amp = amplitude(&filter.filtfilt(&rec.accel).unwrap(), kind);
+                let one = histogram::build(
+                    &shaft.angle_deg,
+                    &amp,
+                    &shaft.direction,
+                    &shaft.passes,
+                    &cfg,
+                )
+                .unwrap();
+                let two = band_histogram(&filter, &rec.accel, &shaft, kind, &cfg).unwrap();
+                assert_eq!(two.counts, one.counts, "{kind:?} {cfg:?}");
+                assert_eq!(two.passes, one.passes, "{kind:?} {cfg:?}");
+                let peak = one.mean.iter().fold(0.0f64, |m, v| m.max(*v));
+                let err = two
+                    .mean
+                    .iter()
+                    .zip(&one.mean)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(err <= 1e-9 * peak, "{kind:?} {cfg:?}: {err:e} of {peak}");
+            }
         }
     }
 }
