@@ -325,6 +325,11 @@ impl SinkRunner {
         let handle = std::thread::spawn(move || {
             for mut b in rx {
                 sink.take(&mut b, sample_rate_hz)?;
+                // A batch that carried a burst of the filter goes back without its burst-sized
+                // buffer: the buffers circulate, and would all grow to a burst.
+                if b.amps.capacity() > b.unwrapped.capacity().max(1 << 16) {
+                    b.amps = Vec::new();
+                }
                 // The stream may have ended: then the buffers are simply dropped.
                 let _ = back_tx.send(b);
             }
