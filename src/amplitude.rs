@@ -80,7 +80,7 @@
 
 use std::f64::consts::PI;
 use std::fmt;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex;
@@ -126,7 +126,7 @@ pub fn envelope(x: &[f64]) -> Vec<f64> {
         .expect("the default envelope configuration is valid");
     let mut out = vec![0.0; x.len()];
     detector
-        .envelope_into(x, &mut out)
+        .envelope_into_threads(x, &mut out, crate::parallel::threads())
         .expect("output buffer has the input's length");
     out
 }
@@ -174,6 +174,27 @@ impl Default for EnvelopeConfig {
             overlap: 4096,
         }
     }
+}
+
+/// The block FFTs (forward, inverse) and the rising half of the taper of a configuration.
+type Plans = (
+    Arc<dyn RealToComplex<f64>>,
+    Arc<dyn ComplexToReal<f64>>,
+    Vec<f64>,
+);
+
+fn plans(config: EnvelopeConfig) -> Plans {
+    let mut planner = RealFftPlanner::<f64>::new();
+    let forward = planner.plan_fft_forward(config.block_len);
+    let inverse = planner.plan_fft_inverse(config.block_len);
+    let ramp = (0..config.overlap)
+        .map(|k| {
+            let u = k as f64 / config.overlap as f64;
+            let inner = 0.5 - 0.5 * (PI * u).cos();
+            0.5 - 0.5 * (PI * inner).cos()
+        })
+        .collect();
+    (forward, inverse, ramp)
 }
 
 /// Hilbert transform and envelope in overlapping, tapered blocks, planned once and run on any
@@ -245,16 +266,15 @@ impl EnvelopeDetector {
                 expected: "at least four times the overlap",
             });
         }
-        let mut planner = RealFftPlanner::<f64>::new();
-        let forward = planner.plan_fft_forward(config.block_len);
-        let inverse = planner.plan_fft_inverse(config.block_len);
-        let ramp = (0..config.overlap)
-            .map(|k| {
-                let u = k as f64 / config.overlap as f64;
-                let inner = 0.5 - 0.5 * (PI * u).cos();
-                0.5 - 0.5 * (PI * inner).cos()
-            })
-            .collect();
+        let (forward, inverse, ramp) = if config == EnvelopeConfig::default() {
+            // The default plans, made once per process: every band the search re-scores and
+            // every diagnosis uses them.
+            static DEFAULT: OnceLock<Plans> = OnceLock::new();
+            let (f, i, r) = DEFAULT.get_or_init(|| plans(EnvelopeConfig::default()));
+            (Arc::clone(f), Arc::clone(i), r.clone())
+        } else {
+            plans(config)
+        };
         Ok(EnvelopeDetector {
             block: forward.make_input_vec(),
             spectrum: forward.make_output_vec(),
@@ -298,43 +318,123 @@ impl EnvelopeDetector {
         }
         let margin = self.config.overlap;
         let mean = x.iter().sum::<f64>() / n as f64;
-        // Original samples [saved_start, written), already overwritten in `x`.
+        // Original samples [saved_start, written), already overwritten in `x`: exactly those
+        // the next block reaches back to (`margin` of them, or up to a block for the last
+        // block, shifted left to end on the last sample).
         let mut saved: Vec<f64> = Vec::with_capacity(block_len);
+        let mut next_saved: Vec<f64> = Vec::with_capacity(block_len);
         let mut saved_start = 0;
         let mut written = 0;
         while written < n {
             let start = written.saturating_sub(margin).min(n - block_len);
             let end = start + block_len;
             let keep_end = if end < n { end - margin } else { n };
-            for (i, b) in (start..end).zip(self.block.iter_mut()) {
-                let v = if i < written {
-                    saved[i - saved_start]
-                } else {
-                    x[i]
-                };
+            let (old, new) = self.block.split_at_mut(written - start);
+            for (b, &v) in old.iter_mut().zip(&saved[start - saved_start..]) {
+                *b = v - mean;
+            }
+            for (b, &v) in new.iter_mut().zip(&x[written..end]) {
                 *b = v - mean;
             }
             self.taper_and_transform(start > 0, end < n);
-            // Keep the originals of the block's end for the next block, then overwrite.
-            let keep_from = keep_end.saturating_sub(block_len);
-            let mut next_saved = Vec::with_capacity(block_len);
-            for i in keep_from..keep_end {
-                next_saved.push(if i < written {
-                    saved[i - saved_start]
-                } else {
-                    x[i]
-                });
+            // Keep the originals the next block needs, then overwrite.
+            let next_start = keep_end.saturating_sub(margin).min(n - block_len);
+            next_saved.clear();
+            if next_start < written {
+                next_saved.extend_from_slice(&saved[next_start - saved_start..]);
             }
+            next_saved.extend_from_slice(&x[next_start.max(written)..keep_end]);
             for (v, &h) in x[written..keep_end]
                 .iter_mut()
                 .zip(&self.transformed[written - start..keep_end - start])
             {
                 *v = (*v * *v + h * h).sqrt();
             }
-            saved = next_saved;
-            saved_start = keep_from;
+            std::mem::swap(&mut saved, &mut next_saved);
+            saved_start = next_start;
             written = keep_end;
         }
+    }
+
+    /// A detector with this one's FFT plans and taper, and buffers of its own.
+    fn fork(&self) -> EnvelopeDetector {
+        EnvelopeDetector {
+            config: self.config,
+            forward: Arc::clone(&self.forward),
+            inverse: Arc::clone(&self.inverse),
+            block: self.forward.make_input_vec(),
+            spectrum: self.forward.make_output_vec(),
+            transformed: self.inverse.make_output_vec(),
+            scratch_forward: self.forward.make_scratch_vec(),
+            scratch_inverse: self.inverse.make_scratch_vec(),
+            ramp: self.ramp.clone(),
+        }
+    }
+
+    /// The blocks of a record of `n` samples, in order, as [`EnvelopeDetector::hilbert_into`]
+    /// takes them: (start, end, first sample kept, end of the samples kept).
+    fn blocks(&self, n: usize) -> Vec<[usize; 4]> {
+        let block_len = self.config.block_len;
+        let margin = self.config.overlap;
+        let mut blocks = Vec::new();
+        let mut written = 0;
+        while written < n {
+            let start = written.saturating_sub(margin).min(n - block_len);
+            let end = start + block_len;
+            let keep_end = if end < n { end - margin } else { n };
+            blocks.push([start, end, written, keep_end]);
+            written = keep_end;
+        }
+        blocks
+    }
+
+    /// The envelope over `blocks` (consecutive, from [`EnvelopeDetector::blocks`]) of `x`
+    /// with `mean` removed, into `out`, which holds the samples they keep.
+    fn envelope_blocks(&mut self, x: &[f64], mean: f64, blocks: &[[usize; 4]], out: &mut [f64]) {
+        let n = x.len();
+        let Some(first) = blocks.first() else {
+            return;
+        };
+        let origin = first[2];
+        for &[start, end, written, keep_end] in blocks {
+            for (b, &v) in self.block.iter_mut().zip(&x[start..end]) {
+                *b = v - mean;
+            }
+            self.taper_and_transform(start > 0, end < n);
+            out[written - origin..keep_end - origin]
+                .copy_from_slice(&self.transformed[written - start..keep_end - start]);
+        }
+        magnitude_in_place(&x[origin..origin + out.len()], out);
+    }
+
+    /// [`EnvelopeDetector::envelope_into`] with the blocks shared out over two threads when
+    /// `threads` ≥ 2: bit for bit the same result (each block is computed alike, wherever it
+    /// runs).
+    ///
+    /// # Errors
+    ///
+    /// [`DiagnoseError::Setting`] if `out.len() != x.len()`.
+    pub fn envelope_into_threads(
+        &mut self,
+        x: &[f64],
+        out: &mut [f64],
+        threads: usize,
+    ) -> Result<(), DiagnoseError> {
+        let n = x.len();
+        if threads < 2 || n <= 2 * self.config.block_len || out.len() != n {
+            return self.envelope_into(x, out);
+        }
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let blocks = self.blocks(n);
+        let (left, right) = blocks.split_at(blocks.len() / 2);
+        let (out_left, out_right) = out.split_at_mut(right[0][2]);
+        let mut other = self.fork();
+        crate::parallel::join(
+            threads,
+            || self.envelope_blocks(x, mean, left, out_left),
+            || other.envelope_blocks(x, mean, right, out_right),
+        );
+        Ok(())
     }
 
     /// Writes the Hilbert transform `H{x}` (the imaginary part of the analytic signal) into
@@ -713,6 +813,23 @@ mod tests {
             let got = hilbert_with(EnvelopeConfig::default(), &x);
             let err = max_err(&got, &naive_hilbert(&x));
             assert!(err < 1e-12, "n = {n}: {err:e}");
+        }
+    }
+
+    /// The blocks shared out over two threads give the one-thread envelope, bit for bit, on
+    /// lengths with an even and an odd number of blocks and a last block shifted left.
+    #[test]
+    fn envelope_on_two_threads_equals_one_thread_bit_for_bit() {
+        for n in [3 * 4096 + 1, 40_000, 40_001, 100_000] {
+            let x = band_noise(n, 0.05, 0.2, 1024, n as u64);
+            let mut det = EnvelopeDetector::new(SMALL).unwrap();
+            let mut one = vec![0.0; n];
+            det.envelope_into(&x, &mut one).unwrap();
+            for threads in [1, 2] {
+                let mut two = vec![0.0; n];
+                det.envelope_into_threads(&x, &mut two, threads).unwrap();
+                assert_eq!(two, one, "n = {n}, {threads} threads");
+            }
         }
     }
 

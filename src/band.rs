@@ -372,11 +372,52 @@ fn grid_levels(levels: usize) -> Vec<Level> {
     out
 }
 
+/// The STFT window of a kurtogram level of bands `width_hz` wide: bin spacing half the band
+/// width, f_s / N_w = width / 2.
+fn screen_window(sample_rate_hz: f64, width_hz: f64) -> usize {
+    ((2.0 * sample_rate_hz / width_hz).round() as usize).max(MIN_WINDOW)
+}
+
+/// The spectral kurtoses the search needs, computed once per window (several levels, the
+/// centred candidates and the wide band share windows) and on both cores.
+struct SpectralKurtoses(Vec<(usize, Vec<f64>)>);
+
+impl SpectralKurtoses {
+    /// Those of the screen's levels and of `extra` windows.
+    fn new(accel: &[f64], sample_rate_hz: f64, cfg: &BandSearchConfig, extra: &[usize]) -> Self {
+        let nyquist = sample_rate_hz / 2.0;
+        let mut windows: Vec<usize> = grid_levels(cfg.levels)
+            .iter()
+            .map(|lv| nyquist / lv.bands as f64)
+            .filter(|&width| width >= cfg.min_width_hz)
+            .map(|width| screen_window(sample_rate_hz, width))
+            .chain(extra.iter().copied())
+            .collect();
+        windows.sort_unstable();
+        windows.dedup();
+        // Longest first: the costs differ, and the last item taken decides the wait.
+        windows.reverse();
+        let sks = crate::parallel::map(&windows, crate::parallel::threads(), |&w| {
+            spectral_kurtosis(accel, w)
+        });
+        Self(windows.into_iter().zip(sks).collect())
+    }
+
+    /// The spectral kurtosis at `window` (computed here if it was not planned).
+    fn of(&self, accel: &[f64], window: usize) -> std::borrow::Cow<'_, [f64]> {
+        match self.0.iter().find(|(w, _)| *w == window) {
+            Some((_, sk)) => std::borrow::Cow::Borrowed(sk),
+            None => std::borrow::Cow::Owned(spectral_kurtosis(accel, window)),
+        }
+    }
+}
+
 /// Stage 1 only: the grid candidates with their kurtosis, and the kurtogram.
 fn screen(
     accel: &[f64],
     sample_rate_hz: f64,
     cfg: &BandSearchConfig,
+    sks: &SpectralKurtoses,
 ) -> (Vec<BandCandidate>, Vec<f64>, Array2<f64>) {
     let nyquist = sample_rate_hz / 2.0;
     let max_hi = MAX_HIGH_FRACTION * sample_rate_hz;
@@ -389,9 +430,8 @@ fn screen(
         if width < cfg.min_width_hz {
             continue;
         }
-        // Bin spacing half the band width: f_s / N_w = width / 2.
-        let window = ((2.0 * sample_rate_hz / width).round() as usize).max(MIN_WINDOW);
-        let sk = spectral_kurtosis(accel, window);
+        let window = screen_window(sample_rate_hz, width);
+        let sk = sks.of(accel, window);
         let bin_hz = sample_rate_hz / window as f64;
         for i in 0..lv.bands {
             let lo = (i as f64 * width).max(cfg.min_low_hz);
@@ -496,7 +536,22 @@ pub fn analyse_band(
         band_hz,
         stages,
         false_alarm_probability,
+        &[],
     )
+}
+
+/// The pass-peak chunk length ([`histogram::chunk_len`]) for each end guard, samples: it
+/// depends on the band only through the guard, which is the same for every band above
+/// 1 kHz, so the search counts it once per guard rather than once per band.
+type ChunkLens = [(usize, Result<f64, DiagnoseError>)];
+
+/// The shaft's directions with `guard` samples at each end marked as dwell.
+fn guarded_direction(shaft: &ShaftAngle, guard: usize) -> Vec<Direction> {
+    let n = shaft.direction.len();
+    let mut direction = shaft.direction.clone();
+    direction[..guard].fill(Direction::Dwell);
+    direction[n - guard..].fill(Direction::Dwell);
+    direction
 }
 
 /// [`analyse_band`] in two bands, with the two band-passes run together
@@ -507,6 +562,7 @@ fn analyse_band_pair(
     bands_hz: [[f64; 2]; 2],
     stages: &RescoreStages,
     false_alarm_probability: f64,
+    chunk_lens: &ChunkLens,
 ) -> [Result<PeakAnalysis, DiagnoseError>; 2] {
     let filters = bands_hz.map(|b| band_filter(accel, sample_rate_hz, b, stages));
     let one = |k: usize| {
@@ -535,6 +591,7 @@ fn analyse_band_pair(
             bands_hz[k],
             stages,
             false_alarm_probability,
+            chunk_lens,
         )
     })
 }
@@ -570,20 +627,29 @@ fn analyse_amplitude(
     band_hz: [f64; 2],
     stages: &RescoreStages,
     false_alarm_probability: f64,
+    chunk_lens: &ChunkLens,
 ) -> Result<PeakAnalysis, DiagnoseError> {
     let shaft = stages.shaft;
     let n = shaft.direction.len();
     let guard = end_guard_samples(band_hz[0], sample_rate_hz, n);
-    let mut direction = shaft.direction.clone();
-    direction[..guard].fill(Direction::Dwell);
-    direction[n - guard..].fill(Direction::Dwell);
-    let hist = histogram::build(
-        &shaft.angle_deg,
-        amp,
-        &direction,
-        &shaft.passes,
-        stages.histogram,
-    )?;
+    let direction = guarded_direction(shaft, guard);
+    let hist = match chunk_lens.iter().find(|(g, _)| *g == guard) {
+        Some((_, chunk_len)) => histogram::build_with_chunk_len(
+            &shaft.angle_deg,
+            amp,
+            &direction,
+            &shaft.passes,
+            stages.histogram,
+            chunk_len.clone()?,
+        ),
+        None => histogram::build(
+            &shaft.angle_deg,
+            amp,
+            &direction,
+            &shaft.passes,
+            stages.histogram,
+        ),
+    }?;
     let mut cfg = *stages.peaks;
     cfg.false_alarm_probability = false_alarm_probability;
     Ok(peaks::find(&hist, &cfg))
@@ -616,7 +682,13 @@ pub fn select_band(
         min_width_hz,
         ..*cfg
     };
-    let (mut candidates, levels, kurtogram) = screen(accel, sample_rate_hz, &screen_cfg);
+    let sks = SpectralKurtoses::new(
+        accel,
+        sample_rate_hz,
+        &screen_cfg,
+        &[CENTRED_WINDOW, MIN_WINDOW],
+    );
+    let (mut candidates, levels, kurtogram) = screen(accel, sample_rate_hz, &screen_cfg, &sks);
 
     // The re-score set: the best distinct grid bands by standardised kurtosis, then the wide
     // default band.
@@ -670,7 +742,7 @@ pub fn select_band(
     // its edges at fixed frequencies, so a narrow resonance often straddles two cells and
     // neither holds most of its energy.
     let hi_limit = MAX_HIGH_FRACTION * sample_rate_hz;
-    let fine_sk = spectral_kurtosis(accel, CENTRED_WINDOW);
+    let fine_sk = sks.of(accel, CENTRED_WINDOW);
     for (centre, _) in kurtosis_peaks(
         &fine_sk,
         accel.len(),
@@ -713,7 +785,7 @@ pub fn select_band(
     let (wide, _) = resolve_band(BandChoice::Default, sample_rate_hz)?;
     // The screen's estimate for the wide band, from the coarsest STFT.
     let wide_kurtosis = band_kurtosis(
-        &spectral_kurtosis(accel, MIN_WINDOW),
+        &sks.of(accel, MIN_WINDOW),
         sample_rate_hz / MIN_WINDOW as f64,
         wide,
     )
@@ -731,30 +803,60 @@ pub fn select_band(
     picked.push(candidates.len() - 1);
 
     let alpha = stages.peaks.false_alarm_probability / picked.len() as f64;
+    // The pairs are independent: they run on both cores (two pairs at a time, so four
+    // record-long buffers), and their results are applied in order, so the choice is the
+    // same on any number of cores.
+    let threads = crate::parallel::threads();
+    let n = stages.shaft.direction.len();
+    let mut guards: Vec<usize> = picked
+        .iter()
+        .map(|&i| end_guard_samples(candidates[i].lo_hz, sample_rate_hz, n))
+        .collect();
+    guards.sort_unstable();
+    guards.dedup();
+    // Only where the shaft's record matches the signal (else every band fails alike).
+    let chunk_lens: Vec<(usize, Result<f64, DiagnoseError>)> = if n == accel.len() {
+        let lens = crate::parallel::map(&guards, threads, |&g| {
+            histogram::chunk_len(
+                &stages.shaft.angle_deg,
+                &guarded_direction(stages.shaft, g),
+                &stages.shaft.passes,
+                stages.histogram,
+            )
+        });
+        guards.into_iter().zip(lens).collect()
+    } else {
+        Vec::new()
+    };
+    let pairs: Vec<&[usize]> = picked.chunks(2).collect();
+    let band = |i: usize| [candidates[i].lo_hz, candidates[i].hi_hz];
+    let results = crate::parallel::map(&pairs, threads, |pair| match **pair {
+        [i, j] => {
+            let [a, b] = analyse_band_pair(
+                accel,
+                sample_rate_hz,
+                [band(i), band(j)],
+                stages,
+                alpha,
+                &chunk_lens,
+            );
+            vec![(i, a), (j, b)]
+        }
+        _ => pair
+            .iter()
+            .map(|&i| {
+                (
+                    i,
+                    analyse_band(accel, sample_rate_hz, band(i), stages, alpha),
+                )
+            })
+            .collect(),
+    });
     let mut last_error = None;
-    for pair in picked.chunks(2) {
-        let band = |i: usize| [candidates[i].lo_hz, candidates[i].hi_hz];
-        let results = match *pair {
-            [i, j] => {
-                let [a, b] =
-                    analyse_band_pair(accel, sample_rate_hz, [band(i), band(j)], stages, alpha);
-                vec![(i, a), (j, b)]
-            }
-            _ => pair
-                .iter()
-                .map(|&i| {
-                    (
-                        i,
-                        analyse_band(accel, sample_rate_hz, band(i), stages, alpha),
-                    )
-                })
-                .collect(),
-        };
-        for (i, r) in results {
-            match r {
-                Ok(p) => candidates[i].evidence = Some(evidence(&p)),
-                Err(e) => last_error = Some(e),
-            }
+    for (i, r) in results.into_iter().flatten() {
+        match r {
+            Ok(p) => candidates[i].evidence = Some(evidence(&p)),
+            Err(e) => last_error = Some(e),
         }
     }
     let mut rescored: Vec<usize> = picked
@@ -949,7 +1051,9 @@ mod tests {
     fn screen_respects_edges_and_widths() {
         let cfg = BandSearchConfig::default();
         let fs = 20_000.0;
-        let (cands, levels, grid) = screen(&white(1 << 15, 5), fs, &cfg);
+        let x = white(1 << 15, 5);
+        let sks = SpectralKurtoses::new(&x, fs, &cfg, &[]);
+        let (cands, levels, grid) = screen(&x, fs, &cfg, &sks);
         assert_eq!(grid.nrows(), levels.len());
         assert_eq!(grid.ncols(), 3 << cfg.levels);
         assert!(!cands.is_empty());

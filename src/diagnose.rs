@@ -54,7 +54,7 @@ use crate::companion::{self, Companion, CompanionConfig, CompanionSearch};
 use crate::confidence::{self, ConfidenceConfig, GroupConfidence};
 use crate::consistency::{ConsistencyAccumulator, PassConsistency};
 use crate::error::DiagnoseError;
-use crate::filter::butterworth_bandpass;
+use crate::filter::{butterworth_bandpass, SosFilter};
 use crate::histogram::{self, AngleHistogram, HistogramConfig};
 use crate::matching::{self, GroupExtent, Hypotheses, MatchConfig, MatchResult, Verdict};
 use crate::order::{OrderAccumulator, OrderConfig, OrderEvidence};
@@ -345,20 +345,44 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
     let n = shaft.direction.len();
     shaft.direction[..guard].fill(Direction::Dwell);
     shaft.direction[n - guard..].fill(Direction::Dwell);
-    let filtered = filter.filtfilt(&rec.accel)?;
-    let amp = amplitude(&filtered, cfg.amplitude);
-    drop(filtered);
-
-    let hist = histogram::build(
-        &shaft.angle_deg,
-        &amp,
-        &shaft.direction,
-        &shaft.passes,
-        &cfg.histogram,
-    )?;
-    let consistency = pass_consistency(&shaft, &amp, &hist, &peak_cfg)?;
-    let mut orders_acc = order_accumulator(&cfg.geometry, &cfg.order)?;
-    push_moving(&mut orders_acc, &shaft.angle_deg, &amp, &shaft.direction)?;
+    let threads = crate::parallel::threads();
+    // The pass-peak chunk length needs no amplitude: it is counted while the filter runs.
+    let (amp, chunk_len) = crate::parallel::join(
+        threads,
+        || band_amplitude(&filter, &rec.accel, cfg.amplitude),
+        || {
+            histogram::chunk_len(
+                &shaft.angle_deg,
+                &shaft.direction,
+                &shaft.passes,
+                &cfg.histogram,
+            )
+        },
+    );
+    let amp = amp?;
+    // The histogram, and the per-pass and order accumulators, read the same samples.
+    let (hist, accumulators) = crate::parallel::join(
+        threads,
+        || {
+            histogram::build_with_chunk_len(
+                &shaft.angle_deg,
+                &amp,
+                &shaft.direction,
+                &shaft.passes,
+                &cfg.histogram,
+                chunk_len?,
+            )
+        },
+        || -> Result<_, DiagnoseError> {
+            let consistency =
+                pass_consistency(&shaft, &amp, cfg.histogram.bin_width_deg, &peak_cfg)?;
+            let mut orders_acc = order_accumulator(&cfg.geometry, &cfg.order)?;
+            push_moving(&mut orders_acc, &shaft.angle_deg, &amp, &shaft.direction)?;
+            Ok((consistency, orders_acc))
+        },
+    );
+    let hist = hist?;
+    let (consistency, orders_acc) = accumulators?;
     drop(amp);
     let stats = MotionStats::of(&shaft);
     let band = BandOutcome {
@@ -377,6 +401,63 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
         rec.sample_rate_hz,
         rec.len(),
     ))
+}
+
+/// The amplitude of a record band-passed by `filter`, the DSP of [`diagnose`] before the
+/// histogram: the record's two halves filtered together
+/// ([`SosFilter::filtfilt_halves_into`], whole-record `filtfilt` to about 10⁻¹⁰ of the
+/// signal's scale, twice as fast), then the amplitude, the envelope's blocks shared out over
+/// the cores ([`crate::amplitude::EnvelopeDetector::envelope_into_threads`], the same bits as
+/// on one).
+///
+/// # Errors
+///
+/// [`DiagnoseError::TooShort`] for a record shorter than the filter needs.
+pub fn band_amplitude(
+    filter: &SosFilter,
+    accel: &[f64],
+    kind: AmplitudeKind,
+) -> Result<Vec<f64>, DiagnoseError> {
+    let mut y = vec![0.0; accel.len()];
+    filter.filtfilt_halves_into(accel, &mut y)?;
+    Ok(match kind {
+        AmplitudeKind::Abs => {
+            y.iter_mut().for_each(|v| *v = v.abs());
+            y
+        }
+        AmplitudeKind::Envelope => amplitude(&y, kind),
+    })
+}
+
+/// The filter + amplitude + histogram stage of [`diagnose`], on both cores:
+/// [`band_amplitude`], with the pass-peak chunk length ([`histogram::chunk_len`]) counted
+/// beside the filter, then the histogram. `shaft` has its end guards marked as dwell already.
+/// ([`diagnose`] runs the same pieces, with the consistency and order accumulators beside
+/// the histogram.)
+///
+/// # Errors
+///
+/// As [`band_amplitude`] and [`histogram::build`].
+pub fn band_histogram(
+    filter: &SosFilter,
+    accel: &[f64],
+    shaft: &angle::ShaftAngle,
+    kind: AmplitudeKind,
+    cfg: &HistogramConfig,
+) -> Result<AngleHistogram, DiagnoseError> {
+    let (amp, chunk_len) = crate::parallel::join(
+        crate::parallel::threads(),
+        || band_amplitude(filter, accel, kind),
+        || histogram::chunk_len(&shaft.angle_deg, &shaft.direction, &shaft.passes, cfg),
+    );
+    histogram::build_with_chunk_len(
+        &shaft.angle_deg,
+        &amp?,
+        &shaft.direction,
+        &shaft.passes,
+        cfg,
+        chunk_len?,
+    )
 }
 
 /// The band used and how it was chosen.
@@ -504,10 +585,10 @@ pub(crate) fn conclude(
 fn pass_consistency(
     shaft: &angle::ShaftAngle,
     amp: &[f64],
-    hist: &AngleHistogram,
+    bin_width_deg: f64,
     peak_cfg: &PeakConfig,
 ) -> Result<PassConsistency, DiagnoseError> {
-    let mut acc = ConsistencyAccumulator::new(hist.bin_width_deg)?;
+    let mut acc = ConsistencyAccumulator::new(bin_width_deg)?;
     let n = amp.len().min(shaft.angle_deg.len());
     if shaft.passes.is_empty() {
         acc.push(&shaft.angle_deg[..n], &amp[..n], &shaft.direction[..n], 0)?;
@@ -848,6 +929,69 @@ fn explain(
                 runner,
                 ev.confidence
             )
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{generate, MotionProfile, SynthConfig};
+
+    /// The two-core stage ([`band_histogram`]: the halves filtered as a pair, the envelope's
+    /// blocks on two threads, the chunk length beside the filter) against the one-thread
+    /// stage (whole-record `filtfilt`, [`amplitude`], [`histogram::build`]): the same sample
+    /// counts and passes per band, and means within 10⁻⁹ of the largest.
+    #[test]
+    fn band_histogram_on_two_cores_equals_the_one_thread_stage() {
+        let synth = SynthConfig {
+            profile: MotionProfile::Trapezoidal {
+                speed_rpm: 6.0,
+                stroke_s: 4.0,
+                dwell_s: 1.0,
+                ramp_s: 0.2,
+            },
+            duration_s: 30.0,
+            sample_rate_hz: 20_000.0,
+            resonance_hz: 3000.0,
+            ..SynthConfig::default()
+        };
+        let rec = generate(&synth).unwrap().recording;
+        let fs = rec.sample_rate_hz;
+        let mut shaft = angle::process(&rec.shaft_angle_deg, fs, &AngleConfig::default()).unwrap();
+        let guard = end_guard_samples(2000.0, fs, rec.len());
+        let n = shaft.direction.len();
+        shaft.direction[..guard].fill(Direction::Dwell);
+        shaft.direction[n - guard..].fill(Direction::Dwell);
+        let filter = butterworth_bandpass(4, 2000.0, 4000.0, fs).unwrap();
+        for kind in [AmplitudeKind::Envelope, AmplitudeKind::Abs] {
+            for cfg in [
+                HistogramConfig::default(),
+                HistogramConfig {
+                    statistic: histogram::BandStatistic::Mean,
+                    ..HistogramConfig::default()
+                },
+            ] {
+                let amp = amplitude(&filter.filtfilt(&rec.accel).unwrap(), kind);
+                let one = histogram::build(
+                    &shaft.angle_deg,
+                    &amp,
+                    &shaft.direction,
+                    &shaft.passes,
+                    &cfg,
+                )
+                .unwrap();
+                let two = band_histogram(&filter, &rec.accel, &shaft, kind, &cfg).unwrap();
+                assert_eq!(two.counts, one.counts, "{kind:?} {cfg:?}");
+                assert_eq!(two.passes, one.passes, "{kind:?} {cfg:?}");
+                let peak = one.mean.iter().fold(0.0f64, |m, v| m.max(*v));
+                let err = two
+                    .mean
+                    .iter()
+                    .zip(&one.mean)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(err <= 1e-9 * peak, "{kind:?} {cfg:?}: {err:e} of {peak}");
+            }
         }
     }
 }
