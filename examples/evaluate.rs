@@ -48,7 +48,9 @@
 //! mixed|catalogue|paper`, `--threads N`, `--direction-z Z` (the peak stage's cross-direction consistency threshold;
 //! `-inf` turns it off), `--trim-z Z` and `--trim-ratio R` (the strongest-pass-out check's
 //! absolute and relative thresholds), `--unchecked-evidence E` (the comb evidence groups need
-//! when none was seen to recur), `--band LO:HI` (a fixed band for every case), `--consistency required|report` (the cross-pass consistency test of
+//! when none was seen to recur), `--band LO:HI` (a fixed band for every case), `--oracle-band`
+//! (each case's band from its true resonance, ± max(2ζf, 150 Hz): the band search's share of
+//! the misses), `--consistency required|report` (the cross-pass consistency test of
 //! `angle_diag::consistency`: drop inconsistent peaks, the default, or only report the counts),
 //! `--consistency-pi P` and `--consistency-alpha A` (its cell exceedance and level),
 //! `--verbose` (one line per case), `--case SEED` (one
@@ -83,6 +85,8 @@ static TRIM_RATIO: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 static UNCHECKED_EVIDENCE: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--band LO:HI`: a fixed band instead of the automatic choice (to study the band search).
 static BAND: std::sync::OnceLock<[f64; 2]> = std::sync::OnceLock::new();
+/// `--oracle-band`: every case's band from its true resonance (to study the band search).
+static ORACLE_BAND: std::sync::OnceLock<()> = std::sync::OnceLock::new();
 
 /// `--consistency`: overrides the cross-pass consistency mode.
 static CONSISTENCY: std::sync::OnceLock<ConsistencyMode> = std::sync::OnceLock::new();
@@ -110,6 +114,16 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     }
     if let Some(&[lo_hz, hi_hz]) = BAND.get() {
         cfg.band = angle_diag::diagnose::BandChoice::Fixed { lo_hz, hi_hz };
+    }
+    if ORACLE_BAND.get().is_some() {
+        // The resonance's half-power band (± ζ f), widened to at least ± 150 Hz: what a
+        // perfect band search would pick. Only to measure the band search's share of misses.
+        let (f, z) = (case.cfg.resonance_hz, case.cfg.damping_ratio);
+        let half = (2.0 * z * f).max(150.0);
+        cfg.band = angle_diag::diagnose::BandChoice::Fixed {
+            lo_hz: f - half,
+            hi_hz: (f + half).min(0.45 * case.cfg.sample_rate_hz),
+        };
     }
     if let Some(&m) = CONSISTENCY.get() {
         cfg.peaks.pass_consistency.mode = m;
@@ -784,6 +798,9 @@ fn main() {
     }
     if let Some(e) = get("--unchecked-evidence").and_then(|s| s.parse::<f64>().ok()) {
         let _ = UNCHECKED_EVIDENCE.set(e);
+    }
+    if args.iter().any(|a| a == "--oracle-band") {
+        let _ = ORACLE_BAND.set(());
     }
     if let Some(b) = get("--band") {
         let parts: Vec<f64> = b.split(':').filter_map(|x| x.parse().ok()).collect();

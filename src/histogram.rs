@@ -27,7 +27,7 @@
 //! # The strongest passes left out
 //! For the pass-peak statistic the histogram also keeps, per band, the shares of the two
 //! passes whose own means of squared maxima are the largest, and reports the band value
-//! without the strongest one (three passes) or two (four or more passes;
+//! without the strongest one (three or four passes) or two (five or more passes;
 //! [`AngleHistogram::trimmed`], [`trimmed_passes`]); bands of fewer than three passes get none. This is a leave-one-out (jackknife-style) check of
 //! recurrence that keeps weak hits, unlike counting per-pass exceedances
 //! ([`crate::consistency`]): a weak hit that recurs on every pass keeps the trimmed value
@@ -736,11 +736,14 @@ impl HistogramAccumulator {
 /// weak entry edge seen on one pass would be lost.
 pub const TRIMMED_MIN_PASSES: usize = 3;
 
-/// How many of a band's strongest passes [`AngleHistogram::trimmed`] leaves out: one of two or
-/// three passes, two of four or more (two one-off impulses that happen to strike the same band
-/// in different passes are common when impulses are frequent; three are rare).
+/// How many of a band's strongest passes [`AngleHistogram::trimmed`] leaves out: one of two to
+/// four passes, two of five or more (two one-off impulses that happen to strike the same band
+/// in different passes are common when impulses are frequent; three are rare). Not two of
+/// four: slip moves a hit across a band edge between passes, so a band may hold a real hit on
+/// only two of four passes, and leaving both out dropped clear hits (dev set: isolation 0.54 →
+/// 0.56 with one of four).
 pub fn trimmed_passes(passes: usize) -> usize {
-    if passes >= 4 {
+    if passes >= 5 {
         2
     } else {
         1

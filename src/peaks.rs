@@ -56,7 +56,7 @@
 //! The direction check cannot see an impulse on a one-direction record, nor two one-off
 //! impulses that happen to strike the same band on a forward and a reverse pass (with
 //! impulses every second or two, such coincidences are common). So, where at least three
-//! passes cover a peak's band, the histogram with each band's strongest pass (two of four or more)
+//! passes cover a peak's band, the histogram with each band's strongest pass (two of five or more)
 //! left out ([`AngleHistogram::trimmed`]) is standardised like the combined one, and the peak
 //! is kept only if it reaches [`PeakConfig::strongest_pass_out_z`] (default 2) within its
 //! band ± 1, and [`PeakConfig::strongest_pass_out_ratio`] (default 0.4) of its combined z. A
@@ -1182,5 +1182,30 @@ mod tests {
             .groups
             .iter()
             .all(|g| g.recurrence == Recurrence::Untestable));
+    }
+
+    /// Slip moves a hit across a band edge between passes, so of four passes a band may see
+    /// it on two only, at the same height: with one of four passes left out
+    /// ([`crate::histogram::trimmed_passes`]) the band keeps it.
+    #[test]
+    fn a_hit_on_two_of_four_passes_survives_the_strongest_pass_out_check() {
+        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
+        for seed in 1..6 {
+            let h = spiked_passes_hist(
+                &[Direction::Forward; 4],
+                5.0,
+                &[(0, 5.0), (2, 5.0)],
+                rayleigh,
+                seed,
+            );
+            let a = find(&h, &PeakConfig::default());
+            assert!(
+                a.groups.iter().any(|g| (g.angle_deg - 120.5).abs() < 1.0),
+                "{seed}: {:?}",
+                a.groups
+            );
+        }
+        assert_eq!(crate::histogram::trimmed_passes(4), 1);
+        assert_eq!(crate::histogram::trimmed_passes(5), 2);
     }
 }
