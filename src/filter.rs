@@ -1586,16 +1586,22 @@ mod tests {
             }
             s.finish(&mut out).unwrap();
             assert_eq!(out.len(), x.len());
-            let peak = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let err = out
-                .iter()
-                .zip(&whole)
-                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let (err, peak) = error_and_peak(&out, &whole);
             assert!(
                 err <= 1e-9 * peak,
                 "order {order} {lo}-{hi} Hz: error {err:e} of {peak}"
             );
         }
+    }
+
+    /// The largest difference of `out` from `whole`, and the largest |value| of `whole`.
+    fn error_and_peak(out: &[f64], whole: &[f64]) -> (f64, f64) {
+        let peak = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = out
+            .iter()
+            .zip(whole)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        (err, peak)
     }
 
     /// The two-halves filter against whole-record `filtfilt`, on odd and even lengths, a
@@ -1614,11 +1620,7 @@ mod tests {
                 let whole = f.filtfilt(x).unwrap();
                 let mut halves = vec![0.0; n];
                 f.filtfilt_halves_into(x, &mut halves).unwrap();
-                let peak = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let err = halves
-                    .iter()
-                    .zip(&whole)
-                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                let (err, peak) = error_and_peak(&halves, &whole);
                 assert!(
                     err <= 1e-9 * peak,
                     "order {order} {lo}-{hi} Hz, {n} samples: error {err:e} of {peak}"

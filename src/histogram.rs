@@ -199,6 +199,18 @@ pub fn build(
     passes: &[Pass],
     cfg: &HistogramConfig,
 ) -> Result<AngleHistogram, DiagnoseError> {
+    check_inputs(angle_deg, amplitude, direction, cfg)?;
+    let chunk_len = chunk_len(angle_deg, direction, passes, cfg)?;
+    build_with_chunk_len(angle_deg, amplitude, direction, passes, cfg, chunk_len)
+}
+
+/// The settings, and slices of one length.
+fn check_inputs(
+    angle_deg: &[f64],
+    amplitude: &[f64],
+    direction: &[Direction],
+    cfg: &HistogramConfig,
+) -> Result<(), DiagnoseError> {
     cfg.validate()?;
     if angle_deg.len() != amplitude.len() || angle_deg.len() != direction.len() {
         return Err(DiagnoseError::LengthMismatch {
@@ -206,10 +218,23 @@ pub fn build(
             angle: angle_deg.len(),
         });
     }
-    let chunk_len = chunk_len(angle_deg, direction, passes, cfg)?;
-    build_with_chunk_len(angle_deg, amplitude, direction, passes, cfg, chunk_len)
+    Ok(())
 }
 
+/// The passes, or the whole record as one pass when there are none.
+fn passes_or_whole(passes: &[Pass], len: usize) -> std::borrow::Cow<'_, [Pass]> {
+    if passes.is_empty() {
+        std::borrow::Cow::Owned(vec![Pass {
+            start: 0,
+            end: len,
+            direction: Direction::Forward,
+            start_deg: 0.0,
+            end_deg: 0.0,
+        }])
+    } else {
+        std::borrow::Cow::Borrowed(passes)
+    }
+}
 /// The chunk length [`build`] uses: M of the pass-peak statistic
 /// ([`median_samples_per_band_pass`]; the whole record is one pass when `passes` is empty),
 /// 1 for the other statistics. It does not depend on the amplitude, so it can be computed
@@ -227,19 +252,8 @@ pub fn chunk_len(
     if cfg.statistic != BandStatistic::PassPeak {
         return Ok(1.0);
     }
-    let whole = [Pass {
-        start: 0,
-        end: angle_deg.len(),
-        direction: Direction::Forward,
-        start_deg: 0.0,
-        end_deg: 0.0,
-    }];
-    let passes = if passes.is_empty() {
-        &whole[..]
-    } else {
-        passes
-    };
-    median_samples_per_band_pass(angle_deg, direction, passes, cfg.bin_width_deg)
+    let passes = passes_or_whole(passes, angle_deg.len());
+    median_samples_per_band_pass(angle_deg, direction, &passes, cfg.bin_width_deg)
 }
 
 /// [`build`] with its chunk length given ([`chunk_len`]).
@@ -256,25 +270,8 @@ pub fn build_with_chunk_len(
     cfg: &HistogramConfig,
     chunk_len: f64,
 ) -> Result<AngleHistogram, DiagnoseError> {
-    cfg.validate()?;
-    if angle_deg.len() != amplitude.len() || angle_deg.len() != direction.len() {
-        return Err(DiagnoseError::LengthMismatch {
-            accel: amplitude.len(),
-            angle: angle_deg.len(),
-        });
-    }
-    let whole = [Pass {
-        start: 0,
-        end: angle_deg.len(),
-        direction: Direction::Forward,
-        start_deg: 0.0,
-        end_deg: 0.0,
-    }];
-    let passes = if passes.is_empty() {
-        &whole[..]
-    } else {
-        passes
-    };
+    check_inputs(angle_deg, amplitude, direction, cfg)?;
+    let passes = passes_or_whole(passes, angle_deg.len());
     let mut acc = HistogramAccumulator::new(cfg, chunk_len)?;
     for (q, p) in passes.iter().enumerate() {
         let end = p.end.min(angle_deg.len());

@@ -993,6 +993,11 @@ mod tests {
         spiked_passes_hist(directions, hit, &[(spike_pass, spike)], |u| u, seed)
     }
 
+    /// Whether a group lies within 1° of `deg`.
+    fn group_near(a: &PeakAnalysis, deg: f64) -> bool {
+        a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0)
+    }
+
     /// As [`passes_hist`], with impulses of the given heights at 120.5° on the given passes,
     /// and the noise `noise(u)` of a uniform `u` in [0, 1).
     fn spiked_passes_hist(
@@ -1045,9 +1050,7 @@ mod tests {
             };
             // Without the check both bumps are significant groups: the test can fail.
             let all = find(&h, &off);
-            let at = |a: &PeakAnalysis, deg: f64| {
-                a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0)
-            };
+            let at = group_near;
             assert!(
                 at(&all, 50.5) && at(&all, 120.5),
                 "{seed}: {:?}",
@@ -1078,9 +1081,7 @@ mod tests {
             // The hit is weak (0.8 over noise in [0, 1)): no single pass needs to clear a
             // noise threshold for it to survive.
             let h = same_direction_hist(0.8, 8.0, seed);
-            let at = |a: &PeakAnalysis, deg: f64| {
-                a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0)
-            };
+            let at = group_near;
             let off = PeakConfig {
                 strongest_pass_out_z: f64::NEG_INFINITY,
                 ..PeakConfig::default()
@@ -1199,11 +1200,7 @@ mod tests {
                 seed,
             );
             let a = find(&h, &PeakConfig::default());
-            assert!(
-                a.groups.iter().any(|g| (g.angle_deg - 120.5).abs() < 1.0),
-                "{seed}: {:?}",
-                a.groups
-            );
+            assert!(group_near(&a, 120.5), "{seed}: {:?}", a.groups);
         }
         assert_eq!(crate::histogram::trimmed_passes(4), 1);
         assert_eq!(crate::histogram::trimmed_passes(5), 2);
