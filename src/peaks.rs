@@ -998,6 +998,11 @@ mod tests {
         a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0)
     }
 
+    /// Whether the fixtures' hit (50.5°) and impulse (120.5°) are groups.
+    fn hit_and_impulse(a: &PeakAnalysis) -> (bool, bool) {
+        (group_near(a, 50.5), group_near(a, 120.5))
+    }
+
     /// As [`passes_hist`], with impulses of the given heights at 120.5° on the given passes,
     /// and the noise `noise(u)` of a uniform `u` in [0, 1).
     fn spiked_passes_hist(
@@ -1051,8 +1056,9 @@ mod tests {
             // Without the check both bumps are significant groups: the test can fail.
             let all = find(&h, &off);
             let at = group_near;
-            assert!(
-                at(&all, 50.5) && at(&all, 120.5),
+            assert_eq!(
+                hit_and_impulse(&all),
+                (true, true),
                 "{seed}: {:?}",
                 all.groups
             );
@@ -1089,8 +1095,9 @@ mod tests {
             // One direction only: the direction check cannot tell them apart, so without the
             // new check both are significant groups.
             let all = find(&h, &off);
-            assert!(
-                at(&all, 50.5) && at(&all, 120.5),
+            assert_eq!(
+                hit_and_impulse(&all),
+                (true, true),
                 "{seed}: {:?}",
                 all.groups
             );
@@ -1145,8 +1152,9 @@ mod tests {
                 ..PeakConfig::default()
             };
             let kept = find(&h, &absolute_only);
-            assert!(
-                at(&kept, 50.5) && at(&kept, 120.5),
+            assert_eq!(
+                hit_and_impulse(&kept),
+                (true, true),
                 "{seed}: {:?}",
                 kept.groups
             );
