@@ -636,12 +636,8 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     // Whether the record can test recurrence: over at least half of its tested bands, one of
     // the checks applies.
     let applies = |k: usize| {
-        let lo = k.saturating_sub(1);
-        let window = |r: &Vec<Option<f64>>| {
-            r.get(lo..=(k + 1).min(n - 1))
-                .is_some_and(|w| w.iter().any(Option::is_some))
-        };
-        (window(&rows[0]) && window(&rows[1])) || window(&trimmed)
+        consistent_across_directions(k, k, &rows, cfg.direction_consistency_z).is_some()
+            || recurs_without_strongest_pass(k, &trimmed, cfg.strongest_pass_out_z).is_some()
     };
     let testable = tested.iter().filter(|&&k| applies(k)).count();
     let untested = if 2 * testable >= tested.len() && testable > 0 {
