@@ -79,6 +79,8 @@ use angle_diag::{FaultKind, Recording};
 static DIRECTION_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--trim-z`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_z`] (`-inf`: off).
 static TRIM_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+/// `--no-angle-screen`: leaves the angle screen out of the band search.
+static NO_ANGLE_SCREEN: std::sync::OnceLock<()> = std::sync::OnceLock::new();
 /// `--trim-ratio`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_ratio`].
 static TRIM_RATIO: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--unchecked-evidence`: overrides [`angle_diag::matching::MatchConfig::unchecked_min_evidence`].
@@ -104,6 +106,9 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     }
     if let Some(&z) = TRIM_Z.get() {
         cfg.peaks.strongest_pass_out_z = z;
+    }
+    if NO_ANGLE_SCREEN.get().is_some() {
+        cfg.band_search.angle_screen = false;
     }
     if let Some(&r) = TRIM_RATIO.get() {
         cfg.peaks.strongest_pass_out_ratio = r;
@@ -793,6 +798,9 @@ fn main() {
     if let Some(z) = get("--trim-z").and_then(|s| s.parse::<f64>().ok()) {
         let _ = TRIM_Z.set(z);
     }
+    if args.iter().any(|a| a == "--no-angle-screen") {
+        let _ = NO_ANGLE_SCREEN.set(());
+    }
     if let Some(r) = get("--trim-ratio").and_then(|s| s.parse::<f64>().ok()) {
         let _ = TRIM_RATIO.set(r);
     }
@@ -864,6 +872,23 @@ fn main() {
         let rec = read_back(&csv).expect("round trip");
         let d = diagnose(&rec, &diagnose_config(&case, statistic)).expect("diagnose");
         println!("{}", angle_diag::report::text(&d, None));
+        if let Some(sel) = &d.band_selection {
+            if std::env::var_os("EVAL_ALL_CANDIDATES").is_some() {
+                for c in &sel.candidates {
+                    println!(
+                        "  candidate {:7.0}-{:7.0} Hz {:?} kurtosis {:7.3} z {:7.1}",
+                        c.lo_hz, c.hi_hz, c.kind, c.kurtosis, c.kurtosis_z
+                    );
+                }
+            }
+            for &i in &sel.rescored {
+                let c = &sel.candidates[i];
+                println!(
+                    "  rescored {:7.0}-{:7.0} Hz {:?} kurtosis {:7.3} z {:7.1} evidence {:?}",
+                    c.lo_hz, c.hi_hz, c.kind, c.kurtosis, c.kurtosis_z, c.evidence
+                );
+            }
+        }
         for g in &d.peaks.groups {
             println!(
                 "group {:8.2}°: recurrence {:?}, pass consistency {:?}",

@@ -31,6 +31,17 @@
 //! This is the cheap screening equivalent of band-passing every candidate: one FFT pass per
 //! level instead of one filter pass per band.
 //!
+//! # Stage 1b: the angle screen
+//! The kurtosis is a moment over the whole record: a slow shaft with a handful of hits fills
+//! well under 0.1 % of the STFT frames, and their excess fourth moment drowns in the
+//! estimate's noise although the angle histogram, which gathers the hits by shaft angle, sees
+//! them clearly. So a second screen asks the histogram's own question of log-spaced bands of
+//! 6, 12 and 24 % of their centre, from one STFT: whitened band power, its largest value per
+//! pass and angle band, the mean over passes (the strongest left out where three or more
+//! cover a band), and the largest robust z over the angle bands. Its three best bands that
+//! overlap no re-scored band by more than an intersection-over-union of 0.5 are re-scored too
+//! ([`CandidateKind::AngleScreen`]). The screen only ranks; the re-score below tests.
+//!
 //! # Stage 2: the evidence re-score
 //!
 //! Candidates are ranked by their kurtosis over its standard error on stationary Gaussian
@@ -116,6 +127,8 @@ use crate::filter::{butterworth_bandpass, SosFilter};
 use crate::histogram::{self, HistogramConfig};
 use crate::peaks::{self, PeakAnalysis, PeakConfig};
 
+mod angle_screen;
+
 /// Highest candidate edge as a fraction of the sample rate (below anti-aliasing roll-off).
 const MAX_HIGH_FRACTION: f64 = 0.45;
 /// Smallest STFT window, samples.
@@ -130,6 +143,9 @@ const GROUPS_COUNTED: usize = 3;
 const SPECTRAL_REGIONS: usize = 4;
 /// STFT window of the fine spectral kurtosis whose peaks centre extra candidates, samples.
 const CENTRED_WINDOW: usize = 512;
+/// An angle-screen band overlapping a re-scored one by more than this intersection-over-union
+/// is skipped.
+const ANGLE_SCREEN_OVERLAP: f64 = 0.5;
 /// Widths of the centred candidates, as fractions of their centre frequency.
 const CENTRED_WIDTHS: [f64; 3] = [0.2, 0.35, 0.5];
 
@@ -150,6 +166,9 @@ pub struct BandSearchConfig {
     /// Number of grid candidates re-scored through the pipeline (the wide default band is
     /// re-scored as well), 1–20. Default 5.
     pub rescored: usize,
+    /// Whether the angle screen's best bands join the re-score (see the module docs).
+    /// Default true.
+    pub angle_screen: bool,
 }
 
 impl Default for BandSearchConfig {
@@ -160,6 +179,7 @@ impl Default for BandSearchConfig {
             min_independent_samples: 20.0,
             levels: 7,
             rescored: 5,
+            angle_screen: true,
         }
     }
 }
@@ -223,6 +243,9 @@ pub enum CandidateKind {
     WideDefault,
     /// A band centred on a peak of the fine spectral kurtosis (a resonance the grid cuts).
     Centred,
+    /// A band the angle screen ranks high: its angle histogram is peaky (see
+    /// the module docs, stage 1b).
+    AngleScreen,
 }
 
 /// One candidate band.
@@ -779,6 +802,56 @@ pub fn select_band(
             {
                 candidates.push(c);
                 picked.push(candidates.len() - 1);
+            }
+        }
+    }
+    // The angle screen's best bands: a record with few hits can hide its resonance from the
+    // kurtosis, not from the angle histogram.
+    if cfg.angle_screen {
+        let screened = angle_screen::screen(
+            accel,
+            sample_rate_hz,
+            stages.shaft,
+            stages.histogram.bin_width_deg,
+            [cfg.min_low_hz, hi_limit],
+            min_width_hz,
+            median_speed_deg_s(stages.shaft),
+        );
+        let mut taken = 0;
+        for b in screened {
+            if taken == angle_screen::TOP {
+                break;
+            }
+            let c = BandCandidate {
+                lo_hz: b.lo_hz,
+                hi_hz: b.hi_hz,
+                level: (nyquist / (b.hi_hz - b.lo_hz)).log2().max(0.0),
+                kurtosis: 0.0,
+                kurtosis_z: 0.0,
+                evidence: None,
+                kind: CandidateKind::AngleScreen,
+            };
+            let c = {
+                let sk = band_kurtosis(
+                    &fine_sk,
+                    sample_rate_hz / CENTRED_WINDOW as f64,
+                    [c.lo_hz, c.hi_hz],
+                )
+                .unwrap_or((0.0, 1));
+                BandCandidate {
+                    kurtosis: sk.0,
+                    kurtosis_z: sk.0 * standard_error_scale(accel.len(), CENTRED_WINDOW, sk.1),
+                    ..c
+                }
+            };
+            // A band much like one already re-scored adds nothing.
+            if picked
+                .iter()
+                .all(|&j| overlap(&c, &candidates[j]) <= ANGLE_SCREEN_OVERLAP)
+            {
+                candidates.push(c);
+                picked.push(candidates.len() - 1);
+                taken += 1;
             }
         }
     }

@@ -1723,6 +1723,7 @@ pub fn draw_band_scores<DB: DrawingBackend>(
                 crate::band::CandidateKind::Grid => format!("level {:.1}", c.level),
                 crate::band::CandidateKind::WideDefault => "the wide default band".into(),
                 crate::band::CandidateKind::Centred => "centred on a kurtosis peak".into(),
+                crate::band::CandidateKind::AngleScreen => "from the angle screen".into(),
             },
             sel.score,
             c.kurtosis
