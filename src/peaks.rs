@@ -42,12 +42,19 @@
 //! standardised like the combined one (running-median baseline, √terms weighting, median/MAD
 //! scale; a direction's terms are taken as the band's terms in proportion to its samples), and
 //! a significant peak is kept only if each direction reaches
-//! [`PeakConfig::direction_consistency_z`] (default 2) within its band ± 1 (the ± 1 allows for
-//! slip moving a hit between passes). The check is per peak, before grouping: a group
-//! spanning several bands would give noise more chances to pass it. Under noise alone a
-//! direction reaches z = 2 in three bands with probability about 0.07, so most peaks made by
-//! a single impulse are dropped, while a real peak, whose combined z is above the threshold
-//! (4–6), typically shows z ≈ 3 or more in each direction.
+//! max([`PeakConfig::direction_consistency_z`], [`PeakConfig::direction_consistency_ratio`] ·
+//! z) (defaults 2 and 0.25, z the peak's combined z) within its band ± 1 and
+//! [`PeakConfig::direction_spread_deg`] (default 4°) more. The ± 1 allows for slip moving a
+//! hit between passes; the reach, for the spall's two edges: an edge is struck as an exit,
+//! the stronger hit, one way and as an entry the other way, whose exit lies at the other edge
+//! a spall width away, and at low SNR only the exits clear the noise (dev case 1290: exits at
+//! 63° going forward and at 61.5° going back, entries at 40 % of their height; the ± 1 check
+//! dropped both). The relative part keeps the wider reach from letting noise vouch for an
+//! impulse: a one-off impulse of combined z = 20 needs z ≥ 5 the other way. The check is per
+//! peak, before grouping: a group spanning several bands would give noise more chances to
+//! pass it. On the dev set (300 cases) reach 4° with ratio 0.25 against ± 1 alone: detection
+//! 0.79 → 0.80, false alarms 0.17 → 0.15, "unidentified" when not isolable 0.68 → 0.70,
+//! isolation 0.57 unchanged; without the ratio the reach passed impulses (isolation 0.54).
 //! Recordings with one direction only (one-way rotation) are not checked: every band is
 //! passed once there, and the spacing test of [`crate::matching`] has to tell a comb of hits
 //! from scattered impulses.
@@ -111,6 +118,16 @@ pub struct PeakConfig {
     /// is dropped as a one-off impulse (see the module docs). `f64::NEG_INFINITY` turns the
     /// check off. Default 2.0.
     pub direction_consistency_z: f64,
+    /// Cross-direction consistency, relative part: each direction must also reach this
+    /// fraction of the peak's combined z, so that noise in the other direction cannot vouch
+    /// for a one-off impulse of large z. 0 turns this part off. Default 0.25.
+    pub direction_consistency_ratio: f64,
+    /// Cross-direction consistency, reach: the other direction is searched over the peak's
+    /// band ± 1 and this many degrees more. A spall edge is struck as an exit (the stronger
+    /// hit) one way and as an entry the other way, whose exit lies at the spall's other edge,
+    /// a spall width away; at low SNR only the exits clear the noise. Default 4 (spalls of up
+    /// to 4°, as in [`crate::synth`]'s range, which holds the paper's 2.9°).
+    pub direction_spread_deg: f64,
     /// Recurrence with the strongest passes left out: where at least three passes cover a peak's
     /// band, the histogram without each band's strongest passes ([`AngleHistogram::trimmed`]),
     /// standardised like the combined one, must reach this robust z within ± 1 band of it, or
@@ -138,6 +155,8 @@ impl Default for PeakConfig {
             z_margin: 0.5,
             min_prominence: 0.05,
             direction_consistency_z: 2.0,
+            direction_consistency_ratio: 0.25,
+            direction_spread_deg: 4.0,
             strongest_pass_out_z: 2.0,
             strongest_pass_out_ratio: 0.4,
             pass_consistency: ConsistencyConfig::default(),
@@ -622,6 +641,14 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
         _ => baseline[k],
     };
     let check_directions = cfg.direction_consistency_z > f64::NEG_INFINITY;
+    // Bands beyond ± 1 over which the other direction may show the hit: up to a spall's width.
+    let spread = if cfg.direction_spread_deg > 0.0 && h.bin_width_deg > 0.0 {
+        (cfg.direction_spread_deg / h.bin_width_deg)
+            .round()
+            .min(n as f64) as usize
+    } else {
+        0
+    };
     let rows = if check_directions {
         [direction_z(h, 0, cfg, half), direction_z(h, 1, cfg, half)]
     } else {
@@ -651,7 +678,13 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
             continue;
         }
         let directions = if check_directions {
-            consistent_across_directions(k, k, &rows, cfg.direction_consistency_z)
+            consistent_across_directions(
+                k.saturating_sub(spread),
+                k + spread,
+                &rows,
+                cfg.direction_consistency_z
+                    .max(cfg.direction_consistency_ratio * z[k]),
+            )
         } else {
             None
         };
@@ -1107,6 +1140,91 @@ mod tests {
             dropped >= 8,
             "the impulse was dropped on {dropped} of 10 seeds"
         );
+    }
+
+    /// Oscillating passes over 0–200° with a spall from 50.5° to 53.5° whose exits only
+    /// (`exit` high) clear the noise: at 53.5° going forward, at 50.5° going back; plus a
+    /// one-off impulse of `spike` at 120.5° during the first pass, and a small bump of `bump`
+    /// at 122.5° on the reverse passes.
+    fn spall_edges_hist(exit: f64, spike: f64, bump: f64, seed: u64) -> AngleHistogram {
+        use Direction::{Forward, Reverse};
+        let mut next = crate::testutil::uniform_lcg(seed);
+        let per_pass = 20_000;
+        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
+        for (p, &d) in [Forward, Reverse, Forward, Reverse].iter().enumerate() {
+            let start = angle.len();
+            for i in 0..per_pass {
+                let a = i as f64 * 200.0 / per_pass as f64;
+                let a = if d == Reverse { 200.0 - a } else { a };
+                let exit_deg = if d == Forward { 53.5 } else { 50.5 };
+                let mut x = next();
+                if (a - exit_deg).abs() < 0.02 {
+                    x += exit;
+                }
+                if p == 0 && (a - 120.5).abs() < 0.02 {
+                    x += spike;
+                }
+                if d == Reverse && (a - 122.5).abs() < 0.02 {
+                    x += bump;
+                }
+                angle.push(a);
+                amp.push(x);
+                dir.push(d);
+            }
+            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
+        }
+        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+    }
+
+    #[test]
+    fn a_spall_seen_by_its_exits_only_is_kept_and_an_impulse_still_dropped() {
+        for seed in [1, 2, 3] {
+            let h = spall_edges_hist(2.0, 6.0, 0.0, seed);
+            let a = find(&h, &PeakConfig::default());
+            let spall = a
+                .groups
+                .iter()
+                .any(|g| g.angle_deg > 49.5 && g.angle_deg < 54.5);
+            assert!(spall, "seed {seed}: {:?}", a.groups);
+            assert!(!group_near(&a, 120.5), "seed {seed}: {:?}", a.groups);
+            // Each exit lacks a partner within ± 1 band the other way: the narrow check
+            // drops the spall.
+            let narrow = find(
+                &h,
+                &PeakConfig {
+                    direction_spread_deg: 0.0,
+                    ..PeakConfig::default()
+                },
+            );
+            assert!(
+                !narrow
+                    .groups
+                    .iter()
+                    .any(|g| g.angle_deg > 49.5 && g.angle_deg < 54.5),
+                "seed {seed}: {:?}",
+                narrow.groups
+            );
+        }
+    }
+
+    #[test]
+    fn a_weak_bump_the_other_way_does_not_vouch_for_a_strong_impulse() {
+        // Two bands from a one-off impulse the reverse passes show a small bump (z of a few):
+        // within the wide reach, it would pass the impulse without the relative part.
+        for seed in [1, 2, 3] {
+            let h = spall_edges_hist(0.0, 8.0, 0.3, seed);
+            let cfg = |ratio: f64| PeakConfig {
+                direction_consistency_ratio: ratio,
+                strongest_pass_out_z: f64::NEG_INFINITY,
+                ..PeakConfig::default()
+            };
+            let default_ratio = PeakConfig::default().direction_consistency_ratio;
+            assert!(
+                !group_near(&find(&h, &cfg(default_ratio)), 120.5),
+                "seed {seed}"
+            );
+            assert!(group_near(&find(&h, &cfg(0.0)), 120.5), "seed {seed}");
+        }
     }
 
     #[test]
