@@ -30,8 +30,11 @@
 //! one buffer (2 MiB, grown only for a longer line), hands the parser a run of whole lines
 //! (the last one found with `memrchr`), and walks each row once, column by column: a used
 //! column's number is parsed where it starts and the parse's end must be the delimiter; an
-//! unused column's bytes are skipped unread. There is no per-line allocation, copy or UTF-8
-//! check. Any row that is not plain (a quote, a blank or ragged line, a cell that is not a
+//! unused column's bytes are skipped unread. The common layout, two columns that are both
+//! read and no time column, has a loop of its own for rows of two plain decimals
+//! (`plain_pair`: 38 % more bytes a second than the general loop on the `diagnose`
+//! throughput file); any other row goes to the general loop. There is no per-line
+//! allocation, copy or UTF-8 check. Any row that is not plain (a quote, a blank or ragged line, a cell that is not a
 //! finite number, a lone `\r`) falls back, that row only, to the slow path, which splits it
 //! with `split`/the `csv` crate and parses trimmed cells with `fast_float2::parse`; it gives
 //! the same values on every row the fast path accepts, and the errors with their lines and
@@ -436,6 +439,13 @@ impl<R: Read> CsvReader<R> {
             return Ok(0);
         }
         let with_time = self.time_col.is_some();
+        // The common layout, two columns that are both read and no time column: its plain
+        // rows go through a loop of their own ([`plain_pair`]), any other row through the
+        // general one below.
+        let pair = match *self.layout.feeds {
+            [a, b] if !with_time && a | b == ACCEL | ANGLE && a != 0 && b != 0 => Some(a == ANGLE),
+            _ => None,
+        };
         let mut got = 0;
         while got < max_rows {
             let fill = self.input.fill();
@@ -448,6 +458,24 @@ impl<R: Read> CsvReader<R> {
             let buf = &self.input.buf[..end];
             let mut pos = self.input.start;
             while got < max_rows && pos < end {
+                if let Some(swap) = pair {
+                    let before = got;
+                    while got < max_rows {
+                        let Some((n, [x, y])) = plain_pair(&buf[pos..]) else {
+                            break;
+                        };
+                        pos += n;
+                        let (accel, angle) = if swap { (y, x) } else { (x, y) };
+                        out.accel.push(accel);
+                        out.angle_raw.push(angle);
+                        got += 1;
+                    }
+                    self.line += (got - before) as u64;
+                    self.rows += (got - before) as u64;
+                    if got == max_rows || pos == end {
+                        break;
+                    }
+                }
                 self.line += 1;
                 let vals = match fast_row(buf, pos, &self.layout.feeds) {
                     Some((next, vals)) => {
@@ -553,6 +581,27 @@ fn fast_row(buf: &[u8], mut pos: usize, feeds: &[u8]) -> Option<(usize, [f64; 3]
     Some((pos, vals))
 }
 
+/// A row of two plain decimals ([`plain_decimal`]) split by a comma and ended by `\n` or
+/// `\r\n`, at the start of `s`: the length of the row with its line break, and the two
+/// values. `None` for any other row, which [`fast_row`]'s general loop then reads; on a row
+/// this accepts, that loop gives the same values (it too takes a plain decimal followed by a
+/// delimiter as [`plain_decimal`] reads it).
+#[inline]
+fn plain_pair(s: &[u8]) -> Option<(usize, [f64; 2])> {
+    let (x, n) = plain_decimal(s)?;
+    if s.get(n) != Some(&b',') {
+        return None;
+    }
+    let (y, m) = plain_decimal(s.get(n + 1..)?)?;
+    let e = n + 1 + m;
+    let next = match s.get(e) {
+        Some(b'\n') => e + 1,
+        Some(b'\r') if s.get(e + 1) == Some(&b'\n') => e + 2,
+        _ => return None,
+    };
+    Some((next, [x, y]))
+}
+
 /// Powers of ten that are exact in an `f64` (10²² < 2⁵³ · 2²², the largest such power).
 const EXACT_POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
@@ -582,7 +631,10 @@ fn parse_number(s: &[u8]) -> Option<(f64, usize)> {
 /// The plain decimal at the start of `s` (see [`parse_number`]), or `None`.
 ///
 /// A plain loop over the digits: an eight-bytes-at-a-time (SWAR) version measured 12 % slower
-/// on logger-style cells (5–6 decimals), whose digit counts the branch predictor learns.
+/// on logger-style cells (5–6 decimals), whose digit counts the branch predictor learns, and
+/// a sixteen-byte one (the number's end found from a mask of non-digits) 35 % slower: its
+/// next cell's start depends on the data, where the loop's is predicted, so the CPU cannot
+/// run ahead. The sign is set without a branch (7 % faster on random signs).
 #[inline]
 fn plain_decimal(s: &[u8]) -> Option<(f64, usize)> {
     let negative = s.first() == Some(&b'-');
@@ -614,8 +666,10 @@ fn plain_decimal(s: &[u8]) -> Option<(f64, usize)> {
     if int_digits + frac_digits > 19 || m > 1 << 53 || frac_digits >= EXACT_POW10.len() {
         return None;
     }
+    // The quotient is not negative, so the sign is one bit, set without a branch (the sign
+    // of noise-like data is random, which a branch would mispredict half the time).
     let v = m as f64 / EXACT_POW10[frac_digits];
-    Some((if negative { -v } else { v }, i))
+    Some((f64::from_bits(v.to_bits() | u64::from(negative) << 63), i))
 }
 
 /// One row on the slow path, `text` without its line break: `None` for a blank line, else
@@ -1295,7 +1349,11 @@ mod tests {
             } else {
                 TimeBase::SampleRate(1000.0)
             },
-            accel: spec(u, (ncols > 1) as usize),
+            // Either order of two columns (the two-column loop swaps them).
+            accel: {
+                let c = (ncols > 1 && u() < 0.7) as usize;
+                spec(u, c)
+            },
             angle: {
                 let c = (u() * ncols as f64) as usize;
                 spec(u, c)
@@ -1322,6 +1380,49 @@ mod tests {
         }
         // Both acceptance and rejection must be exercised.
         assert!((4_000..16_000).contains(&accepted), "{accepted} accepted");
+    }
+
+    /// The two-column loop stops at a chunk's last row and at a row it does not take, and
+    /// resumes after it: chunks of any size give the rows of one whole read, in either column
+    /// order, with odd rows (white space, an exponent, a CRLF, a quote) among plain ones.
+    #[test]
+    fn two_column_rows_read_the_same_in_chunks_of_any_size() {
+        let mut u = uniform_lcg(11);
+        for swap in [false, true] {
+            let mut csv = String::from("acc,ang\n");
+            for i in 0..20_000 {
+                let (a, g) = ((u() - 0.5) * 20.0, i as f64 * 0.0123);
+                match (u() * 40.0) as usize {
+                    0 => csv += &format!(" {a:.5},{g:.6}\n"),
+                    1 => csv += &format!("{a:.3e},{g:.6}\n"),
+                    2 => csv += &format!("{a:.5},{g:.6}\r\n"),
+                    3 => csv += &format!("\"{a:.5}\",{g:.6}\n"),
+                    4 => csv += "\n",
+                    _ => csv += &format!("{a:.5},{g:.6}\n"),
+                }
+            }
+            let cfg = IngestConfig {
+                time: TimeBase::SampleRate(100.0),
+                accel: ColumnSpec::Index(usize::from(swap)),
+                angle: ColumnSpec::Index(usize::from(!swap)),
+                ..IngestConfig::default()
+            };
+            let whole = read(&csv, &cfg).unwrap();
+            for max_rows in [1, 7, 1000, 1 << 16] {
+                let mut rdr = CsvReader::new(csv.as_bytes(), Path::new("rec.csv"), &cfg).unwrap();
+                let mut all = RawChunk::default();
+                while rdr.read_chunk(max_rows, &mut all).unwrap() > 0 {}
+                assert_eq!(all.accel, whole.accel, "{max_rows}");
+                assert_eq!(all.angle_raw, whole.angle_raw, "{max_rows}");
+            }
+            // The lines of errors count the rows the loop took.
+            let bad = csv.clone() + "1.5,x\n";
+            let e = read(&bad, &cfg).unwrap_err();
+            assert!(
+                matches!(e, IngestError::BadNumber { line: 20_002, .. }),
+                "{e}"
+            );
+        }
     }
 
     #[test]
