@@ -427,6 +427,21 @@ pub struct HistogramAccumulator {
     current_pass: Option<usize>,
     last_band: i64,
     range: Option<(i64, i64)>,
+    /// Where the last sample went, for the next one if it falls in the same band, pass and
+    /// row (nearly every sample at slow speed: a 1° band holds thousands).
+    hot: Option<Hot>,
+}
+
+/// The band, pass and row of the last sample [`HistogramAccumulator::push`] took, and its
+/// slot and open segment (pass-peak only), valid until a sample lands elsewhere: only such a
+/// sample grows the storage or closes segments, which move slots and segments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Hot {
+    band: i64,
+    pass: usize,
+    row: usize,
+    slot: usize,
+    segment: usize,
 }
 
 impl HistogramAccumulator {
@@ -463,6 +478,7 @@ impl HistogramAccumulator {
             current_pass: None,
             last_band: i64::MIN,
             range: None,
+            hot: None,
         })
     }
 
@@ -530,11 +546,32 @@ impl HistogramAccumulator {
             Direction::Reverse => 1,
             Direction::Dwell => return,
         };
+        let band = band_index(angle_deg, self.inv_w);
+        if let Some(h) = self
+            .hot
+            .filter(|h| h.band == band && h.pass == pass && h.row == row)
+        {
+            // The sample before went to the same band, pass and row: the range holds the
+            // band, the band's pass is counted, and its slot and segment are known. The same
+            // updates as below, without the lookups.
+            self.counts[row][h.slot] += 1;
+            match self.cfg.statistic {
+                BandStatistic::Mean => {
+                    self.sums[row][h.slot] += amplitude;
+                    self.weights[row][h.slot] += 1.0;
+                }
+                BandStatistic::Rms => {
+                    self.sums[row][h.slot] += amplitude * amplitude;
+                    self.weights[row][h.slot] += 1.0;
+                }
+                BandStatistic::PassPeak => self.open[h.segment].amplitude.push(amplitude),
+            }
+            return;
+        }
         if self.current_pass != Some(pass) {
             self.close_all();
             self.current_pass = Some(pass);
         }
-        let band = band_index(angle_deg, self.inv_w);
         self.range = Some(match self.range {
             None => (band, band),
             Some((lo, hi)) => (lo.min(band), hi.max(band)),
@@ -545,14 +582,16 @@ impl HistogramAccumulator {
             self.last_pass[k] = pass as u64 + 1;
             self.pass_cover[k] += 1;
         }
-        match self.cfg.statistic {
+        let segment = match self.cfg.statistic {
             BandStatistic::Mean => {
                 self.sums[row][k] += amplitude;
                 self.weights[row][k] += 1.0;
+                0
             }
             BandStatistic::Rms => {
                 self.sums[row][k] += amplitude * amplitude;
                 self.weights[row][k] += 1.0;
+                0
             }
             BandStatistic::PassPeak => {
                 if band != self.last_band {
@@ -569,11 +608,20 @@ impl HistogramAccumulator {
                         row,
                         amplitude: amps,
                     });
+                    self.open.len() - 1
                 } else {
                     self.open[s as usize].amplitude.push(amplitude);
+                    s as usize
                 }
             }
-        }
+        };
+        self.hot = Some(Hot {
+            band,
+            pass,
+            row,
+            slot: k,
+            segment,
+        });
     }
 
     /// Closes the open segments more than [`CLOSE_DISTANCE_BANDS`] bands from `band`.
