@@ -214,7 +214,6 @@ impl OverlapBuffer {
 #[derive(Debug, Clone)]
 struct LogMedian {
     counts: Vec<u64>,
-    total: u64,
 }
 
 /// Mantissa bits kept in a [`LogMedian`] bin index.
@@ -233,7 +232,6 @@ impl LogMedian {
     fn new() -> Self {
         Self {
             counts: vec![0; LOG_MEDIAN_BINS],
-            total: 0,
         }
     }
 
@@ -242,15 +240,16 @@ impl LogMedian {
         // Positive doubles (and +0) order as their bits; negatives are not pushed.
         let k = (v.abs().to_bits() >> LOG_MEDIAN_SHIFT) as i64 - LOG_MEDIAN_FIRST;
         self.counts[k.clamp(0, LOG_MEDIAN_BINS as i64 - 1) as usize] += 1;
-        self.total += 1;
     }
 
     /// The value of rank `total / 2` (as the in-memory median picks it), at its bin's centre.
     fn median(&self) -> f64 {
-        if self.total == 0 {
+        // The count of numbers is summed here, not kept per push.
+        let total: u64 = self.counts.iter().sum();
+        if total == 0 {
             return 0.0;
         }
-        let rank = self.total / 2;
+        let rank = total / 2;
         let mut seen = 0;
         for (k, &c) in self.counts.iter().enumerate() {
             seen += c;
@@ -751,25 +750,28 @@ impl Sink {
         let count = ready.min(limit.saturating_sub(self.next));
         let amps = std::mem::take(&mut self.amp_out);
         let angles = std::mem::take(&mut self.angle_out);
-        for (&amp, &(angle_deg, speed)) in amps[..count].iter().zip(&angles[..count]) {
-            let i = self.next;
+        // The per-sample counters in locals (written back below), so that they stay in
+        // registers beside the accumulators' stores.
+        let (mut dwell, mut range) = (self.dwell, self.range);
+        let first = self.next;
+        for (i, (&amp, &(angle_deg, speed))) in
+            (first..).zip(amps[..count].iter().zip(&angles[..count]))
+        {
             let dir = classify(speed, self.threshold_deg_s);
             let (pass, done) = self.passes.push(i, dir, angle_deg);
             if let Some(p) = done {
                 self.count_pass(&p);
             }
             if dir == Direction::Dwell {
-                self.dwell += 1;
-                self.next += 1;
+                dwell += 1;
                 continue;
             }
             // Before the end, `limit` keeps every sample clear of the last guard.
             if i < self.guard_start || (eof && i + guard_end >= n_total) {
-                self.next += 1;
                 continue;
             }
-            self.range[0] = self.range[0].min(angle_deg);
-            self.range[1] = self.range[1].max(angle_deg);
+            range[0] = range[0].min(angle_deg);
+            range[1] = range[1].max(angle_deg);
             self.speeds.push(speed.abs());
             let pass = pass.expect("a moving sample has a pass");
             self.histogram.push(angle_deg, amp, dir, pass);
@@ -780,8 +782,10 @@ impl Sink {
             self.moving.0.push(angle_deg);
             self.moving.1.push(amp);
             self.moving.2.push(dir);
-            self.next += 1;
         }
+        self.next = first + count;
+        self.dwell = dwell;
+        self.range = range;
         self.amp_out = amps;
         self.amp_out.drain(..count);
         self.angle_out = angles;
