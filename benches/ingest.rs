@@ -2,7 +2,9 @@
 //! per second, on in-memory CSVs shaped like a logger export: 3 M rows of a two-column file
 //! without a time column (`-0.17713,12.345678`, about 19 bytes a row, as `synth --no-time`
 //! writes) and of a three-column file with a time column (whose interval checks run too).
-//! Rows per second = bytes per second / the bytes per row printed before each group. For
+//! The first goes through the two-column loop (`plain_pair` in `src/ingest.rs`), the second
+//! through the general one. Rows per second = bytes per second / the bytes per row printed
+//! before each group. For
 //! comparison, `csv_crate_byte_records` reads the two-column file with the `csv` crate's
 //! `ByteRecord` reader and `fast-float2`.
 //! Run with `cargo bench --bench ingest`.
