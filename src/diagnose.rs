@@ -270,12 +270,20 @@ pub(crate) fn check_settings(
 }
 
 /// The peak settings the diagnosis uses: `merge_deg` capped at a third of the smallest
-/// characteristic angle.
+/// characteristic angle, and the cross-direction reach turned from a spall's arc on the race
+/// into shaft angle: a ball crosses an outer-race spall at the cage's speed, FTF times the
+/// shaft's, so the edges of a spall of arc β lie β / FTF of shaft angle apart (the widest of
+/// the three kinds; an inner-race spall passes at (1 − FTF), a ball's spin is faster still).
 pub(crate) fn peak_config(cfg: &DiagnoseConfig) -> PeakConfig {
     let angles = cfg.geometry.characteristic_angles_deg();
     let mut peak_cfg = cfg.peaks;
     let smallest = angles.outer_race.min(angles.inner_race).min(angles.ball);
     peak_cfg.merge_deg = peak_cfg.merge_deg.min(smallest / 3.0);
+    let ftf = cfg.geometry.orders().ftf;
+    if ftf > 0.0 && ftf.is_finite() {
+        peak_cfg.direction_spread_deg =
+            (peak_cfg.direction_spread_deg / ftf).min(peak_cfg.merge_deg);
+    }
     peak_cfg
 }
 

@@ -44,7 +44,8 @@
 //! a significant peak is kept only if each direction reaches
 //! max([`PeakConfig::direction_consistency_z`], [`PeakConfig::direction_consistency_ratio`] ·
 //! z) (defaults 2 and 0.25, z the peak's combined z) within its band ± 1 and
-//! [`PeakConfig::direction_spread_deg`] (default 4°) more. The ± 1 allows for slip moving a
+//! [`PeakConfig::direction_spread_deg`] (4° of race arc, as shaft angle: 9° for the paper's
+//! bearing) more. The ± 1 allows for slip moving a
 //! hit between passes; the reach, for the spall's two edges: an edge is struck as an exit,
 //! the stronger hit, one way and as an entry the other way, whose exit lies at the other edge
 //! a spall width away, and at low SNR only the exits clear the noise (dev case 1290: exits at
@@ -52,9 +53,11 @@
 //! dropped both). The relative part keeps the wider reach from letting noise vouch for an
 //! impulse: a one-off impulse of combined z = 20 needs z ≥ 5 the other way. The check is per
 //! peak, before grouping: a group spanning several bands would give noise more chances to
-//! pass it. On the dev set (300 cases) reach 4° with ratio 0.25 against ± 1 alone: detection
-//! 0.79 → 0.80, false alarms 0.17 → 0.15, "unidentified" when not isolable 0.68 → 0.70,
-//! isolation 0.57 unchanged; without the ratio the reach passed impulses (isolation 0.54).
+//! pass it. On the dev set (300 cases) this reach with ratio 0.25 against ± 1 alone:
+//! detection 0.79 → 0.81, false alarms 0.17 → 0.15, "unidentified" when not isolable 0.68 →
+//! 0.72, isolation 0.57 unchanged (a fixed 4° of shaft angle gave 0.80 / 0.15 / 0.70 and lost
+//! the paper recording's entry edge, 7° from its exit); ratio 0.35 gave the same within a
+//! case or two, and without the ratio the reach passed impulses (isolation 0.54).
 //! Recordings with one direction only (one-way rotation) are not checked: every band is
 //! passed once there, and the spacing test of [`crate::matching`] has to tell a comb of hits
 //! from scattered impulses.
@@ -123,10 +126,12 @@ pub struct PeakConfig {
     /// for a one-off impulse of large z. 0 turns this part off. Default 0.25.
     pub direction_consistency_ratio: f64,
     /// Cross-direction consistency, reach: the other direction is searched over the peak's
-    /// band ± 1 and this many degrees more. A spall edge is struck as an exit (the stronger
-    /// hit) one way and as an entry the other way, whose exit lies at the spall's other edge,
-    /// a spall width away; at low SNR only the exits clear the noise. Default 4 (spalls of up
-    /// to 4°, as in [`crate::synth`]'s range, which holds the paper's 2.9°).
+    /// band ± 1 and this many degrees of shaft angle more. A spall edge is struck as an exit
+    /// (the stronger hit) one way and as an entry the other way, whose exit lies at the
+    /// spall's other edge, a spall width away; at low SNR only the exits clear the noise.
+    /// Default 4. [`crate::diagnose`] reads it as the widest spall's arc on the race (4°
+    /// holds [`crate::synth`]'s range and the paper's 2.9°) and turns it into shaft angle
+    /// for the bearing (arc / FTF, at most `merge_deg`).
     pub direction_spread_deg: f64,
     /// Recurrence with the strongest passes left out: where at least three passes cover a peak's
     /// band, the histogram without each band's strongest passes ([`AngleHistogram::trimmed`]),
