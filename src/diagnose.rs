@@ -946,6 +946,19 @@ mod tests {
     use super::*;
     use crate::synth::{generate, MotionProfile, SynthConfig};
 
+    /// The paper's bearing: FTF 0.4412, so a 4° spall arc spans 9.07° of shaft angle (its
+    /// recording shows entry and exit 7° apart), within a third of the smallest angle.
+    #[test]
+    fn the_cross_direction_reach_is_the_spall_arc_in_shaft_angle() {
+        let g = BearingGeometry::from_mm_deg(8, 4.0, 34.0, 0.0).unwrap();
+        let cfg = DiagnoseConfig::new(g);
+        let p = peak_config(&cfg);
+        let ftf = g.orders().ftf;
+        assert!((ftf - 0.4412).abs() < 1e-4);
+        assert!((p.direction_spread_deg - 4.0 / ftf).abs() < 1e-9, "{p:?}");
+        assert!(p.direction_spread_deg > 7.0 && p.direction_spread_deg <= p.merge_deg);
+    }
+
     /// The two-core stage ([`band_histogram`]: the halves filtered as a pair, the envelope's
     /// blocks on two threads, the chunk length beside the filter) against the one-thread
     /// stage (whole-record `filtfilt`, [`amplitude`], [`histogram::build`]): the same sample
