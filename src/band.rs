@@ -1030,7 +1030,6 @@ fn median_speed_deg_s(shaft: &ShaftAngle) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::angle::{self, AngleConfig};
     use crate::synth::{self, MotionProfile, SynthConfig};
     use crate::FaultKind;
     use rand::SeedableRng;
@@ -1139,12 +1138,7 @@ mod tests {
 
     fn rescore_on(out: &synth::SynthOutput) -> BandSelection {
         let rec = &out.recording;
-        let shaft = angle::process(
-            &rec.shaft_angle_deg,
-            rec.sample_rate_hz,
-            &AngleConfig::default(),
-        )
-        .unwrap();
+        let shaft = crate::testutil::shaft_of(rec);
         let stages = RescoreStages {
             shaft: &shaft,
             filter_order: 4,

@@ -1046,6 +1046,30 @@ mod tests {
         noise: fn(f64) -> f64,
         seed: u64,
     ) -> AngleHistogram {
+        built_passes_hist(directions, noise, seed, |p, _, a| {
+            let mut x = 0.0;
+            if (a - 50.5).abs() < 0.02 {
+                x += hit;
+            }
+            if (a - 120.5).abs() < 0.02 {
+                x += spikes
+                    .iter()
+                    .filter(|&&(sp, _)| sp == p)
+                    .map(|&(_, h)| h)
+                    .sum::<f64>();
+            }
+            x
+        })
+    }
+
+    /// Passes over 0–200° in the given directions, 100 samples per degree of the noise
+    /// `noise(u)` of a uniform `u` in [0, 1), plus `signal(pass, direction, angle)`.
+    fn built_passes_hist(
+        directions: &[Direction],
+        noise: fn(f64) -> f64,
+        seed: u64,
+        signal: impl Fn(usize, Direction, f64) -> f64,
+    ) -> AngleHistogram {
         let mut next = crate::testutil::uniform_lcg(seed);
         let per_pass = 20_000;
         let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
@@ -1058,19 +1082,8 @@ mod tests {
                 } else {
                     a
                 };
-                let mut x = noise(next());
-                if (a - 50.5).abs() < 0.02 {
-                    x += hit;
-                }
-                if (a - 120.5).abs() < 0.02 {
-                    x += spikes
-                        .iter()
-                        .filter(|&&(sp, _)| sp == p)
-                        .map(|&(_, h)| h)
-                        .sum::<f64>();
-                }
                 angle.push(a);
-                amp.push(x);
+                amp.push(noise(next()) + signal(p, d, a));
                 dir.push(d);
             }
             passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
@@ -1153,16 +1166,13 @@ mod tests {
     /// at 122.5° on the reverse passes.
     fn spall_edges_hist(exit: f64, spike: f64, bump: f64, seed: u64) -> AngleHistogram {
         use Direction::{Forward, Reverse};
-        let mut next = crate::testutil::uniform_lcg(seed);
-        let per_pass = 20_000;
-        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
-        for (p, &d) in [Forward, Reverse, Forward, Reverse].iter().enumerate() {
-            let start = angle.len();
-            for i in 0..per_pass {
-                let a = i as f64 * 200.0 / per_pass as f64;
-                let a = if d == Reverse { 200.0 - a } else { a };
+        built_passes_hist(
+            &[Forward, Reverse, Forward, Reverse],
+            |u| u,
+            seed,
+            |p, d, a| {
                 let exit_deg = if d == Forward { 53.5 } else { 50.5 };
-                let mut x = next();
+                let mut x = 0.0;
                 if (a - exit_deg).abs() < 0.02 {
                     x += exit;
                 }
@@ -1172,13 +1182,9 @@ mod tests {
                 if d == Reverse && (a - 122.5).abs() < 0.02 {
                     x += bump;
                 }
-                angle.push(a);
-                amp.push(x);
-                dir.push(d);
-            }
-            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
-        }
-        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+                x
+            },
+        )
     }
 
     #[test]

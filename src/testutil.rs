@@ -28,3 +28,13 @@ pub(crate) fn pass_to_end(
         end_deg: angle_deg[angle_deg.len() - 1],
     }
 }
+
+/// The shaft stage of a recording with the default angle settings.
+pub(crate) fn shaft_of(rec: &crate::Recording) -> crate::angle::ShaftAngle {
+    crate::angle::process(
+        &rec.shaft_angle_deg,
+        rec.sample_rate_hz,
+        &crate::angle::AngleConfig::default(),
+    )
+    .unwrap()
+}

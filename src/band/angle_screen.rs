@@ -96,6 +96,17 @@ fn median(v: &mut [f64]) -> f64 {
     *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
 }
 
+/// The robust z of the largest of `values`, (top − median) / (1.4826 · MAD); `None` when the
+/// MAD is 0. `values` is reordered; `dev` is scratch.
+fn top_robust_z(values: &mut [f64], dev: &mut Vec<f64>) -> Option<f64> {
+    let top = values.iter().cloned().fold(f64::MIN, f64::max);
+    let med = median(values);
+    dev.clear();
+    dev.extend(values.iter().map(|v| (v - med).abs()));
+    let scale = 1.4826 * median(dev);
+    (scale > 0.0).then(|| (top - med) / scale)
+}
+
 /// Screens every candidate band (see the module docs) and returns them with their scores,
 /// best first. Empty when the record is too short for a window, no shaft sample moves, or the
 /// shaft's record does not match the signal's.
@@ -269,16 +280,11 @@ pub(super) fn screen(
         if values.len() < 7 {
             continue;
         }
-        let top = values.iter().cloned().fold(f64::MIN, f64::max);
-        let med = median(&mut values);
-        dev.clear();
-        dev.extend(values.iter().map(|v| (v - med).abs()));
-        let scale = 1.4826 * median(&mut dev);
-        if scale > 0.0 {
+        if let Some(z) = top_robust_z(&mut values, &mut dev) {
             out.push(ScreenedBand {
                 lo_hz: band[0],
                 hi_hz: band[1],
-                z: (top - med) / scale,
+                z,
             });
         }
     }
@@ -289,7 +295,6 @@ pub(super) fn screen(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::angle::{self, AngleConfig};
     use crate::synth::{self, MotionProfile, SynthConfig};
     use crate::FaultKind;
     use std::collections::BTreeMap;
@@ -377,15 +382,11 @@ mod tests {
             if values.len() < 7 {
                 continue;
             }
-            let top = values.iter().cloned().fold(f64::MIN, f64::max);
-            let med = median(&mut values);
-            let mut dev: Vec<f64> = values.iter().map(|v| (v - med).abs()).collect();
-            let scale = 1.4826 * median(&mut dev);
-            if scale > 0.0 {
+            if let Some(z) = top_robust_z(&mut values, &mut Vec::new()) {
                 out.push(ScreenedBand {
                     lo_hz: band[0],
                     hi_hz: band[1],
-                    z: (top - med) / scale,
+                    z,
                 });
             }
         }
@@ -413,13 +414,7 @@ mod tests {
             ..SynthConfig::default()
         };
         let out = synth::generate(&cfg).unwrap();
-        let rec = &out.recording;
-        let shaft = angle::process(
-            &rec.shaft_angle_deg,
-            rec.sample_rate_hz,
-            &AngleConfig::default(),
-        )
-        .unwrap();
+        let shaft = crate::testutil::shaft_of(&out.recording);
         (out, shaft)
     }
 
