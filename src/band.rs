@@ -766,6 +766,20 @@ pub fn select_band(
     // neither holds most of its energy.
     let hi_limit = MAX_HIGH_FRACTION * sample_rate_hz;
     let fine_sk = sks.of(accel, CENTRED_WINDOW);
+    // A candidate outside the grid, with the fine spectral kurtosis of its bins.
+    let fine_candidate = |lo: f64, hi: f64, kind: CandidateKind| {
+        let sk = band_kurtosis(&fine_sk, sample_rate_hz / CENTRED_WINDOW as f64, [lo, hi])
+            .unwrap_or((0.0, 1));
+        BandCandidate {
+            lo_hz: lo,
+            hi_hz: hi,
+            level: (nyquist / (hi - lo)).log2().max(0.0),
+            kurtosis: sk.0,
+            kurtosis_z: sk.0 * standard_error_scale(accel.len(), CENTRED_WINDOW, sk.1),
+            evidence: None,
+            kind,
+        }
+    };
     for (centre, _) in kurtosis_peaks(
         &fine_sk,
         accel.len(),
@@ -783,17 +797,7 @@ pub fn select_band(
                 // Too narrow for the shaft speed (see the module docs), or clipped.
                 continue;
             }
-            let sk = band_kurtosis(&fine_sk, sample_rate_hz / CENTRED_WINDOW as f64, [lo, hi])
-                .unwrap_or((0.0, 1));
-            let c = BandCandidate {
-                lo_hz: lo,
-                hi_hz: hi,
-                level: (nyquist / (hi - lo)).log2().max(0.0),
-                kurtosis: sk.0,
-                kurtosis_z: sk.0 * standard_error_scale(accel.len(), CENTRED_WINDOW, sk.1),
-                evidence: None,
-                kind: CandidateKind::Centred,
-            };
+            let c = fine_candidate(lo, hi, CandidateKind::Centred);
             // They refine the grid, so only other centred bands can make one redundant.
             if picked
                 .iter()
@@ -822,28 +826,7 @@ pub fn select_band(
             if taken == angle_screen::TOP {
                 break;
             }
-            let c = BandCandidate {
-                lo_hz: b.lo_hz,
-                hi_hz: b.hi_hz,
-                level: (nyquist / (b.hi_hz - b.lo_hz)).log2().max(0.0),
-                kurtosis: 0.0,
-                kurtosis_z: 0.0,
-                evidence: None,
-                kind: CandidateKind::AngleScreen,
-            };
-            let c = {
-                let sk = band_kurtosis(
-                    &fine_sk,
-                    sample_rate_hz / CENTRED_WINDOW as f64,
-                    [c.lo_hz, c.hi_hz],
-                )
-                .unwrap_or((0.0, 1));
-                BandCandidate {
-                    kurtosis: sk.0,
-                    kurtosis_z: sk.0 * standard_error_scale(accel.len(), CENTRED_WINDOW, sk.1),
-                    ..c
-                }
-            };
+            let c = fine_candidate(b.lo_hz, b.hi_hz, CandidateKind::AngleScreen);
             // A band much like one already re-scored adds nothing.
             if picked
                 .iter()
