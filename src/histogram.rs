@@ -552,20 +552,8 @@ impl HistogramAccumulator {
             .filter(|h| h.band == band && h.pass == pass && h.row == row)
         {
             // The sample before went to the same band, pass and row: the range holds the
-            // band, the band's pass is counted, and its slot and segment are known. The same
-            // updates as below, without the lookups.
-            self.counts[row][h.slot] += 1;
-            match self.cfg.statistic {
-                BandStatistic::Mean => {
-                    self.sums[row][h.slot] += amplitude;
-                    self.weights[row][h.slot] += 1.0;
-                }
-                BandStatistic::Rms => {
-                    self.sums[row][h.slot] += amplitude * amplitude;
-                    self.weights[row][h.slot] += 1.0;
-                }
-                BandStatistic::PassPeak => self.open[h.segment].amplitude.push(amplitude),
-            }
+            // band, the band's pass is counted, and its slot and segment are known.
+            self.add_sample(row, h.slot, h.segment, amplitude);
             return;
         }
         if self.current_pass != Some(pass) {
@@ -577,44 +565,31 @@ impl HistogramAccumulator {
             Some((lo, hi)) => (lo.min(band), hi.max(band)),
         });
         let k = self.slot(band);
-        self.counts[row][k] += 1;
         if self.last_pass[k] != pass as u64 + 1 {
             self.last_pass[k] = pass as u64 + 1;
             self.pass_cover[k] += 1;
         }
-        let segment = match self.cfg.statistic {
-            BandStatistic::Mean => {
-                self.sums[row][k] += amplitude;
-                self.weights[row][k] += 1.0;
-                0
+        let segment = if self.cfg.statistic == BandStatistic::PassPeak {
+            if band != self.last_band {
+                self.close_far(band);
+                self.last_band = band;
             }
-            BandStatistic::Rms => {
-                self.sums[row][k] += amplitude * amplitude;
-                self.weights[row][k] += 1.0;
-                0
-            }
-            BandStatistic::PassPeak => {
-                if band != self.last_band {
-                    self.close_far(band);
-                    self.last_band = band;
-                }
-                let s = self.open_slot[k];
-                if s == u32::MAX {
+            match self.open_slot[k] {
+                u32::MAX => {
                     self.open_slot[k] = self.open.len() as u32;
-                    let mut amps = self.spare.pop().unwrap_or_default();
-                    amps.push(amplitude);
                     self.open.push(Segment {
                         band,
                         row,
-                        amplitude: amps,
+                        amplitude: self.spare.pop().unwrap_or_default(),
                     });
                     self.open.len() - 1
-                } else {
-                    self.open[s as usize].amplitude.push(amplitude);
-                    s as usize
                 }
+                s => s as usize,
             }
+        } else {
+            0
         };
+        self.add_sample(row, k, segment, amplitude);
         self.hot = Some(Hot {
             band,
             pass,
@@ -622,6 +597,24 @@ impl HistogramAccumulator {
             slot: k,
             segment,
         });
+    }
+
+    /// Adds one sample's terms to slot `k` of `row` (and, for the pass-peak statistic, to its
+    /// open segment `segment`).
+    #[inline]
+    fn add_sample(&mut self, row: usize, k: usize, segment: usize, amplitude: f64) {
+        self.counts[row][k] += 1;
+        match self.cfg.statistic {
+            BandStatistic::Mean => {
+                self.sums[row][k] += amplitude;
+                self.weights[row][k] += 1.0;
+            }
+            BandStatistic::Rms => {
+                self.sums[row][k] += amplitude * amplitude;
+                self.weights[row][k] += 1.0;
+            }
+            BandStatistic::PassPeak => self.open[segment].amplitude.push(amplitude),
+        }
     }
 
     /// Closes the open segments more than [`CLOSE_DISTANCE_BANDS`] bands from `band`.

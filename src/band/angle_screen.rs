@@ -7,7 +7,7 @@
 //! angle histogram, which gathers the hits by shaft angle, sees at z ≈ 17 (dev case 1288). The
 //! angle screen asks the histogram's own question of every band, cheaply, from one STFT:
 //!
-//! 1. **STFT.** Hann frames of `W` samples (512, halved until a frame spans at most half an
+//! 1. **STFT.** Periodic Hann frames ([`super::hann`]) of `W` samples (512, halved until a frame spans at most half an
 //!    angle band at the median speed, down to 32), hop `W/2`; a frame belongs to the pass, the
 //!    direction and the angle band of its centre sample, and dwell frames are skipped.
 //! 2. **Whitening.** Each bin's power is divided by its mean over the moving frames, so every
@@ -189,9 +189,7 @@ pub(super) fn screen(
         return Vec::new();
     }
 
-    let w: Vec<f64> = (0..window)
-        .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / window as f64).cos())
-        .collect();
+    let w = super::hann(window);
     let mut planner = RealFftPlanner::<f64>::new();
     let fft = planner.plan_fft_forward(window);
     let mut input = fft.make_input_vec();
@@ -213,7 +211,9 @@ pub(super) fn screen(
         true
     };
 
-    // First pass over the frames: each bin's mean power (the whitening).
+    // First pass over the frames: each bin's mean power (the whitening). The spectra are
+    // computed again in the second pass rather than kept: storing them would cost frames ×
+    // bins values, growing with the record, for FFTs that take a few per cent of the screen.
     let mut power = vec![0.0f64; bins];
     let mut mean = vec![0.0f64; bins];
     for &(start, _) in frames.iter().flatten() {
@@ -332,13 +332,8 @@ mod tests {
                 let band = (shaft.angle_deg[centre].floor() - lowest.floor()) as usize;
                 let mut planner = RealFftPlanner::<f64>::new();
                 let fft = planner.plan_fft_forward(window);
-                let mut input: Vec<f64> = (0..window)
-                    .map(|i| {
-                        let w = 0.5
-                            - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / window as f64).cos();
-                        accel[start + i] * w
-                    })
-                    .collect();
+                let w = crate::band::hann(window);
+                let mut input: Vec<f64> = (0..window).map(|i| accel[start + i] * w[i]).collect();
                 let mut output = fft.make_output_vec();
                 fft.process(&mut input, &mut output).unwrap();
                 let power: Vec<f64> = output.iter().map(|c| c.norm_sqr()).collect();
