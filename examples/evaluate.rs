@@ -597,12 +597,27 @@ fn run_case(
                     .iter()
                     .map(|s| format!("{}={:.2}", s.fault.as_str(), s.score))
                     .collect();
+                let scan: Vec<String> = d
+                    .comb_scan
+                    .faults
+                    .iter()
+                    .map(|f| {
+                        format!(
+                            "{}={:.3}/{:.1}",
+                            f.fault.as_str(),
+                            f.p_value,
+                            f.standardised
+                        )
+                    })
+                    .collect();
                 evidence = format!(
-                    " passes {} groups {} companions {} scores {}",
+                    " passes {} groups {} companions {} scores {} comb scan {} groups' verdict {}",
                     d.motion.passes,
                     d.peaks.groups.len(),
                     d.companions.len(),
-                    scores.join(",")
+                    scores.join(","),
+                    scan.join(","),
+                    d.matching.verdict
                 );
                 d.verdict
             })

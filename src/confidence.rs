@@ -34,7 +34,12 @@
 //! - a fault type: `C = G · (1 + S) / 2`, with `G` the mean confidence of the groups on the
 //!   winning comb ([`crate::matching::CombEvidence`]) and `S = 1 − e^(runner-up − best)` the
 //!   separation of the scores, which are log likelihood ratios (2/3 at the decisive margin of ln 3, 1 when nothing else scores);
-//! - `unidentified`: the confidence that a fault is present, the largest group confidence;
+//! - a fault type named by the comb scan ([`crate::comb_scan`], where the groups name none):
+//!   `L(min(x_p, x_s))` from its margins under the p-value threshold and over the runner-up's
+//!   standardised score ([`comb_scan`]);
+//! - `unidentified`: the confidence that a fault is present, the largest group confidence (or,
+//!   when only the comb scan shows a fault, its margin under the p-value threshold,
+//!   [`comb_scan_presence`]);
 //! - `none`: the confidence that nothing rises, `L(1 − z_max / z_thr)` with `z_max` the
 //!   largest z of any tested band (0.5 when the largest band touches the threshold).
 //!
@@ -51,6 +56,8 @@
 
 use serde::Serialize;
 
+use crate::bearing::FaultKind;
+use crate::comb_scan::CombScan;
 use crate::consistency::BandVerdict;
 use crate::histogram::AngleHistogram;
 use crate::matching::{MatchResult, Verdict};
@@ -188,6 +195,42 @@ fn group_confidence(
 }
 
 /// The confidence of the verdict (see the module docs).
+/// The confidence of a verdict the comb scan isolated ([`crate::comb_scan`]): `L(min(x_p,
+/// x_s))`, with `x_p = log₁₀(p_thr / p)` (0 on the p-value threshold, 1 ten times below it)
+/// and `x_s` the standardised-score margin over the runner-up relative to the decisive margin,
+/// minus one (0 on the margin, 1 at twice it).
+pub fn comb_scan(scan: &CombScan, fault: FaultKind, cfg: &ConfidenceConfig) -> f64 {
+    let Some(best) = scan.of(fault) else {
+        return 0.0;
+    };
+    let x_p = (scan.p_threshold / best.p_value.max(1e-12)).log10();
+    let runner = scan
+        .faults
+        .iter()
+        .filter(|f| f.fault != fault)
+        .map(|f| f.standardised)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let x_s = if scan.decisive_margin > 0.0 {
+        (best.standardised - runner) / scan.decisive_margin - 1.0
+    } else {
+        1.0
+    };
+    margin_confidence(x_p.min(x_s.min(4.0)), cfg.margin_scale)
+}
+
+/// The confidence that a fault is present from a significant comb scan that isolates none:
+/// `L(x_p)` of the most significant fault (see [`comb_scan`]).
+pub fn comb_scan_presence(scan: &CombScan, cfg: &ConfidenceConfig) -> f64 {
+    let p = scan
+        .faults
+        .iter()
+        .map(|f| f.p_value)
+        .fold(1.0, f64::min)
+        .max(1e-12);
+    margin_confidence((scan.p_threshold / p).log10(), cfg.margin_scale)
+}
+
+/// The confidence of the verdict from the groups (see the module docs).
 pub fn verdict(
     m: &MatchResult,
     peaks: &PeakAnalysis,

@@ -50,6 +50,7 @@ use crate::amplitude::{amplitude, AmplitudeKind};
 use crate::angle::{self, AngleConfig, Direction, Pass};
 use crate::band::{select_band, BandSearchConfig, BandSelection, RescoreStages};
 use crate::bearing::{BearingGeometry, CharacteristicAngles, Orders};
+use crate::comb_scan::{self, CombScan, CombScanConfig};
 use crate::companion::{self, Companion, CompanionConfig, CompanionSearch};
 use crate::confidence::{self, ConfidenceConfig, GroupConfidence};
 use crate::consistency::{ConsistencyAccumulator, PassConsistency};
@@ -118,6 +119,9 @@ pub struct DiagnoseConfig {
     pub companion: CompanionConfig,
     /// Confidence settings.
     pub confidence: ConfidenceConfig,
+    /// The comb scan of the histogram's z-profile ([`crate::comb_scan`]): isolates faint
+    /// combs where the groups do not. Default: [`CombScanConfig::default`].
+    pub comb_scan: CombScanConfig,
     /// Envelope order spectrum settings (the second line of evidence on one-way rotation).
     /// `samples_per_rev` is raised, if needed, to four times the highest fault order.
     pub order: OrderConfig,
@@ -138,6 +142,7 @@ impl DiagnoseConfig {
             matching: MatchConfig::default(),
             companion: CompanionConfig::default(),
             confidence: ConfidenceConfig::default(),
+            comb_scan: CombScanConfig::default(),
             order: OrderConfig::default(),
         }
     }
@@ -209,6 +214,8 @@ pub struct Diagnosis {
     pub confidence: f64,
     /// The envelope order spectrum's evidence.
     pub order_evidence: OrderEvidence,
+    /// The comb scan of the histogram's z-profile.
+    pub comb_scan: CombScan,
     /// Spall size and hit locations.
     pub severity: Severity,
 }
@@ -563,7 +570,7 @@ pub(crate) fn conclude(
         cfg.matching.unchecked_min_evidence,
     );
     Diagnosis {
-        verdict: ev.matching.verdict,
+        verdict: ev.verdict,
         explanation,
         geometry: cfg.geometry,
         orders: cfg.geometry.orders(),
@@ -584,6 +591,7 @@ pub(crate) fn conclude(
         group_confidence: ev.group_confidence,
         confidence: ev.confidence,
         order_evidence: ev.order_evidence,
+        comb_scan: ev.comb_scan,
         severity: ev.severity,
     }
 }
@@ -659,6 +667,9 @@ pub fn push_moving(
 /// Everything the diagnosis concludes from the histogram's peaks and the order spectrum.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Assessment {
+    /// The verdict: the groups' ([`MatchResult::verdict`]), or the comb scan's where the
+    /// groups name no fault (see [`crate::comb_scan`]).
+    pub verdict: Verdict,
     /// Matching and scores.
     pub matching: MatchResult,
     /// Companions of a lone group.
@@ -669,6 +680,8 @@ pub struct Assessment {
     pub confidence: f64,
     /// The order spectrum's evidence.
     pub order_evidence: OrderEvidence,
+    /// The comb scan of the histogram's z-profile.
+    pub comb_scan: CombScan,
     /// Spall size and hit locations.
     pub severity: Severity,
 }
@@ -743,9 +756,29 @@ pub fn assess(
             direction_balance: None,
         }
     }));
-    let confidence = confidence::verdict(&matching, peaks, &with_companions, &cfg.confidence);
+    let mut confidence = confidence::verdict(&matching, peaks, &with_companions, &cfg.confidence);
     let order_evidence = orders_acc.finish().evidence(&cfg.geometry.orders(), &hyp);
-    let fault = matching.verdict.fault();
+    let comb_scan = comb_scan::scan(
+        &peaks.z,
+        &peaks.tested,
+        hist.origin_deg,
+        hist.bin_width_deg,
+        &hyp,
+        peaks.z_threshold,
+        &cfg.comb_scan,
+    );
+    let verdict = match (matching.verdict, comb_scan.decisive) {
+        (Verdict::None | Verdict::Unidentified, Some(f)) => {
+            confidence = confidence::comb_scan(&comb_scan, f, &cfg.confidence);
+            f.into()
+        }
+        (Verdict::None, None) if comb_scan.any_significant => {
+            confidence = confidence::comb_scan_presence(&comb_scan, &cfg.confidence);
+            Verdict::Unidentified
+        }
+        (v, _) => v,
+    };
+    let fault = verdict.fault();
     let on_comb = fault
         .and_then(|f| matching.comb(f))
         .map(|c| c.groups.clone())
@@ -758,11 +791,13 @@ pub fn assess(
         hist.bin_width_deg,
     );
     Assessment {
+        verdict,
         matching,
         companions,
         group_confidence,
         confidence,
         order_evidence,
+        comb_scan,
         severity,
     }
 }
@@ -860,6 +895,48 @@ fn explain(
             at.join(", ")
         )
     };
+    let scan_best = ev
+        .comb_scan
+        .faults
+        .iter()
+        .min_by(|a, b| a.p_value.total_cmp(&b.p_value));
+    match (ev.verdict, scan_best) {
+        (v, Some(b)) if v != m.verdict && v.fault().is_some() => {
+            return format!(
+                "{} do not single out a fault type, but the histogram's bands line up on a comb \
+                 of the {} characteristic angle: {} teeth {:.1}° apart (nominal {:.1}°), p = \
+                 {:.3} against the same bands shuffled ({:.4} needed), clearly ahead of the \
+                 other faults' combs. Confidence {:.2}.{orders}",
+                if groups.is_empty() {
+                    "No single band is significant, and the peak groups".to_string()
+                } else {
+                    format!("The {counted}")
+                },
+                spoken(b.fault),
+                b.teeth_deg.len(),
+                b.spacing_deg,
+                angles.of(b.fault),
+                b.p_value,
+                ev.comb_scan.p_threshold,
+                ev.confidence
+            );
+        }
+        (Verdict::Unidentified, Some(b)) if m.verdict == Verdict::None => {
+            return format!(
+                "No band of the histogram is significant on its own, but bands line up on a comb \
+                 more than chance allows (best: the {} angle, {} teeth {:.1}° apart, p = {:.3}, \
+                 {:.4} needed), so a fault is present; the combs of the fault types are too \
+                 close to isolate it (confidence {:.2}).{orders}",
+                spoken(b.fault),
+                b.teeth_deg.len(),
+                b.spacing_deg,
+                b.p_value,
+                ev.comb_scan.p_threshold,
+                ev.confidence
+            );
+        }
+        _ => {}
+    }
     match m.verdict {
         Verdict::None if !groups.is_empty() => {
             let best = m.scores.first();

@@ -6,6 +6,7 @@ pub mod angle;
 pub mod band;
 pub mod bearing;
 pub mod catalogue;
+pub mod comb_scan;
 pub mod companion;
 pub mod confidence;
 pub mod consistency;

@@ -22,6 +22,7 @@ use std::fmt::Write;
 use serde::Serialize;
 
 use crate::bearing::{CharacteristicAngles, FaultKind, Orders};
+use crate::comb_scan::CombScan;
 use crate::consistency::BandConsistency;
 use crate::diagnose::{BandSource, Diagnosis, MotionSummary};
 use crate::matching::CombEvidence;
@@ -29,7 +30,7 @@ use crate::order::OrderEvidence;
 use crate::severity::{Severity, SpallSize};
 
 /// Version of the JSON schema.
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// The bearing geometry in user units.
 #[derive(Debug, Clone, Serialize)]
@@ -227,6 +228,8 @@ pub struct JsonReport {
     pub severity: Severity,
     /// The envelope order spectrum's evidence (status `applied` or `not_applicable`).
     pub order_spectrum: OrderEvidence,
+    /// The comb scan of the histogram's z-profile (see [`crate::comb_scan`]).
+    pub comb_scan: CombScan,
     /// The histogram itself.
     pub histogram: HistogramJson,
 }
@@ -346,6 +349,7 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
         companions: d.companions.clone(),
         severity: d.severity.clone(),
         order_spectrum: d.order_evidence.clone(),
+        comb_scan: d.comb_scan.clone(),
         histogram: HistogramJson {
             origin_deg: d.histogram.origin_deg,
             bin_width_deg: d.histogram.bin_width_deg,
@@ -354,6 +358,37 @@ pub fn json_report(d: &Diagnosis, file: Option<&str>) -> JsonReport {
             passes: d.histogram.passes.clone(),
         },
     }
+}
+
+/// The comb scan in one line: each fault's p-value, or why it was not scanned, and what the
+/// scan concludes.
+fn comb_scan_line(c: &CombScan) -> String {
+    if let Some(why) = c.faults.iter().find_map(|f| f.skipped.as_deref()) {
+        if c.faults.iter().all(|f| f.skipped.is_some()) {
+            return format!("not run: {why}");
+        }
+    }
+    let parts: Vec<String> = c
+        .faults
+        .iter()
+        .map(|f| match &f.skipped {
+            Some(why) => format!("{} not scanned ({why})", nice(f.fault)),
+            None if f.score > 0.0 => format!(
+                "{} p = {:.3} ({} teeth, {:.1}°)",
+                nice(f.fault),
+                f.p_value,
+                f.teeth_deg.len(),
+                f.spacing_deg
+            ),
+            None => format!("{} no comb", nice(f.fault)),
+        })
+        .collect();
+    let outcome = match (c.decisive, c.any_significant) {
+        (Some(f), _) => format!("; isolates {}", nice(f)),
+        (None, true) => "; a comb is significant but isolates no fault".to_string(),
+        (None, false) => format!("; nothing significant (p ≤ {:.4} needed)", c.p_threshold),
+    };
+    format!("{}{outcome}", parts.join(", "))
 }
 
 /// The JSON report as pretty-printed text.
@@ -660,6 +695,7 @@ pub fn text(d: &Diagnosis, file: Option<&str>) -> String {
     }
     let _ = writeln!(s);
     let _ = writeln!(s, "order spectrum: {}", order_line(&d.order_evidence));
+    let _ = writeln!(s, "comb scan:      {}", comb_scan_line(&d.comb_scan));
     let _ = writeln!(s, "severity:       {}", severity_line(&d.severity));
     let _ = writeln!(s);
     let _ = writeln!(s, "verdict: {} (confidence {:.2})", d.verdict, d.confidence);

@@ -29,7 +29,7 @@ fn json_report_has_the_documented_schema() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is JSON");
     assert_eq!(v["fault"], "outer_race");
-    assert_eq!(v["schema_version"], 2);
+    assert_eq!(v["schema_version"], 3);
     let a = &v["characteristic_angles_deg"];
     assert!((a["outer_race"].as_f64().unwrap() - 102.0).abs() < 0.01);
     assert!((a["inner_race"].as_f64().unwrap() - 80.53).abs() < 0.01);
@@ -83,6 +83,19 @@ fn json_report_has_the_documented_schema() {
     // 144° strokes: far less than the revolutions an order spectrum needs.
     assert_eq!(v["order_spectrum"]["status"], "not_applicable");
     assert!(v["coverage_deg"].as_f64().unwrap() > 100.0);
+    // Schema 3: the comb scan. Two groups are two teeth, too few to be significant: the
+    // verdict comes from the groups.
+    let scan = &v["comb_scan"];
+    let faults = scan["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 3);
+    for f in faults {
+        for key in ["score", "spacing_deg", "p_value", "standardised"] {
+            assert!(f[key].is_number(), "{key} in {f}");
+        }
+        assert!(f["teeth_deg"].is_array(), "{f}");
+    }
+    assert_eq!(scan["any_significant"], false);
+    assert!(scan["decisive"].is_null());
     // No --band: the band was chosen automatically, around the 1.1 kHz resonance.
     assert_eq!(v["band_source"], "auto");
     let sel = &v["band_selection"];

@@ -240,3 +240,55 @@ fn order_spectrum_names_each_fault_on_long_one_way_rotation() {
         assert_eq!(*best, None, "{:?}", d.order_evidence);
     }
 }
+
+/// Faint ball hits on a slow start-stop record (0–1.5 RPM with reversals, SNR 3): each hit
+/// group is seen on few passes and mostly below the significance threshold, so the groups
+/// alone cannot name the fault; the comb scan finds the hits one ball angle apart and does.
+/// The same record without the fault shows no significant comb.
+#[test]
+fn the_comb_scan_names_a_fault_whose_groups_alone_cannot() {
+    let case = |fault| SynthConfig {
+        fault,
+        profile: MotionProfile::StartStop {
+            max_rpm: 1.5,
+            mean_segment_s: 2.0,
+        },
+        duration_s: 150.0,
+        sample_rate_hz: 20_000.0,
+        resonance_hz: 4000.0,
+        snr: 3.0,
+        slip: 0.01,
+        seed: 4,
+        ..SynthConfig::default()
+    };
+    let run = |cfg: &SynthConfig| {
+        let out = generate(cfg).expect("synth");
+        let mut dc = DiagnoseConfig::new(cfg.geometry);
+        dc.band = angle_diag::diagnose::BandChoice::Fixed {
+            lo_hz: 3500.0,
+            hi_hz: 4500.0,
+        };
+        diagnose(&out.recording, &dc).expect("diagnose")
+    };
+    let d = run(&case(Some(FaultKind::Ball)));
+    assert_ne!(d.matching.verdict, Verdict::Ball, "{}", d.explanation);
+    assert_eq!(
+        d.comb_scan.decisive,
+        Some(FaultKind::Ball),
+        "{:?}",
+        d.comb_scan
+    );
+    assert_eq!(d.verdict, Verdict::Ball, "{}", d.explanation);
+    assert!(
+        d.explanation.contains("comb of the ball"),
+        "{}",
+        d.explanation
+    );
+    let ball = d.comb_scan.of(FaultKind::Ball).unwrap();
+    assert!(ball.teeth_deg.len() >= 4, "{ball:?}");
+    assert!((ball.spacing_deg - 42.95).abs() < 0.05 * 42.95, "{ball:?}");
+
+    let h = run(&case(None));
+    assert!(!h.comb_scan.any_significant, "{:?}", h.comb_scan);
+    assert_eq!(h.verdict, Verdict::None, "{}", h.explanation);
+}
