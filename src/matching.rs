@@ -78,11 +78,15 @@
 //!
 //! # Verdict
 //! - no group: [`Verdict::None`];
-//! - groups none of which was seen to recur on a record that tests recurrence (all
-//!   [`Recurrence::Unchecked`]: each could be a one-off impulse): the fault with the most
-//!   evidence if it reaches [`MatchConfig::unchecked_min_evidence`] and beats the runner-up
-//!   by the margin, [`Verdict::Unidentified`] if it reaches it without the margin, else
-//!   [`Verdict::None`];
+//! - groups none of which was seen to recur (none [`Recurrence::Verified`]): on a record that
+//!   tests recurrence, groups at the unchecked ends of strokes; on one that cannot (one-way
+//!   rotation, a single pass: [`Recurrence::Untestable`]), two or more groups. Each could be a
+//!   one-off impulse, so only a comb can show a fault: the fault with the most evidence if it
+//!   reaches [`MatchConfig::unchecked_min_evidence`] and beats the runner-up by the margin,
+//!   [`Verdict::Unidentified`] if it reaches it without the margin, else [`Verdict::None`].
+//!   (On the dev set, 300 cases, holding one-way and one-pass records to this rule too took
+//!   false alarms from 0.15 to 0.10, at a cost of detection 0.81 → 0.79 and isolation 0.58 →
+//!   0.57: pairs of hits seen once, which chance pairs of impulses match as often.)
 //! - one group: [`Verdict::Unidentified`] (a fault is present, its type cannot be isolated —
 //!   paper section VI);
 //! - otherwise the fault with the most evidence, if it reaches
@@ -124,13 +128,13 @@ pub struct MatchConfig {
     /// The best evidence must exceed the runner-up's by this much (natural log). Default
     /// ln 3 ≈ 1.1: the best comb is three times likelier.
     pub decisive_margin: f64,
-    /// On a record that tests recurrence (an oscillating stroke), when no group was seen to
-    /// recur (all [`Recurrence::Unchecked`]: at the ends of strokes, or on two passes in one
-    /// direction), a one-off impulse cannot be told from a hit by its group; only a comb can
-    /// show a fault. The verdict is then `none` unless the best comb reaches this evidence
-    /// (natural log). One-way records ([`Recurrence::Untestable`]) keep the rules above.
-    /// Default 2.0: about 7 times likelier than chance; two or three impulses that happen to
-    /// fit a comb among several reach 0.5–1.5.
+    /// When no group was seen to recur (none [`Recurrence::Verified`]: at the ends of strokes,
+    /// on two passes in one direction, or, with two or more groups, on a record that cannot
+    /// test recurrence: one-way rotation, one pass), a one-off impulse cannot be told from a
+    /// hit by its group; only a comb can show a fault. The verdict is then `none` unless the
+    /// best comb reaches this evidence (natural log). A lone untestable group stays
+    /// `unidentified`. Default 2.0: about 7 times likelier than chance; two or three
+    /// impulses that happen to fit a comb among several reach 0.5–1.5.
     pub unchecked_min_evidence: f64,
     /// Score factors for each covered but missing intermediate hit: outer race, inner race,
     /// ball. Default [0.25, 0.85, 0.4] (see the module docs).
@@ -596,6 +600,14 @@ pub fn match_hypotheses(
         && groups.iter().any(|g| g.recurrence == Recurrence::Unchecked);
     let (best, second) = (scores[0], scores[1].score);
     let decisive = best.score - second >= cfg.decisive_margin;
+    // Several groups none of which could be checked for recurrence (one-way rotation, one
+    // pass): each could be a one-off impulse, as on a stroke's unchecked ends. A lone group
+    // stays `unidentified`: it is what a fault shows on a short record.
+    let untestable = groups.len() >= 2
+        && groups
+            .iter()
+            .all(|g| g.recurrence == Recurrence::Untestable);
+    let unverified = unverified || untestable;
     let verdict = match groups.len() {
         0 => Verdict::None,
         _ if unverified => {
@@ -1205,8 +1217,9 @@ mod tests {
     }
 
     /// On a record that tests recurrence, groups none of which was seen to recur need a comb
-    /// of `unchecked_min_evidence`; a lone one is no evidence of a fault. One-way records
-    /// (untestable) and verified groups keep the ordinary rules.
+    /// of `unchecked_min_evidence`; a lone one is no evidence of a fault. Two or more
+    /// untestable groups (one-way records) need the same comb; a lone one, and verified
+    /// groups, keep the ordinary rules.
     #[test]
     fn unverified_groups_need_a_stronger_comb() {
         let cfg = MatchConfig::default();
@@ -1254,6 +1267,17 @@ mod tests {
         let mixed = [pair[0], verified[1]];
         assert_eq!(
             match_hypotheses(&mixed, &h, &[], &strict).verdict,
+            Verdict::OuterRace
+        );
+        // Two or more groups that no check could test (one-way rotation) face the same bar:
+        // each was seen once, like an impulse. A lone one stays unidentified (above).
+        let untestable = pair.map(|g| g.with_recurrence(Recurrence::Untestable));
+        assert_eq!(
+            match_hypotheses(&untestable, &h, &[], &strict).verdict,
+            Verdict::None
+        );
+        assert_eq!(
+            match_hypotheses(&untestable, &h, &[], &cfg).verdict,
             Verdict::OuterRace
         );
     }
