@@ -300,7 +300,13 @@ pub fn scan(
             0
         };
         let shuffles = cfg.permutations.min(budget);
-        let (score, a, p) = best_comb(&observed, &spacings);
+        // Too costly to calibrate: not even the observed comb is searched.
+        let affordable = !spacings.is_empty() && shuffles + 1 >= needed;
+        let (score, a, p) = if affordable {
+            best_comb(&observed, &spacings)
+        } else {
+            (0.0, h.nominal_deg / bin_width_deg, 0.0)
+        };
         let teeth_deg = if score > 0.0 {
             let mut t = Vec::new();
             let mut pos = p;
@@ -596,6 +602,11 @@ mod tests {
         };
         let s = scan(&z, &[true; 300], 0.0, 1.0, &h, 6.0, &cfg);
         assert!(s.faults.iter().all(|f| f.skipped.is_some()), "{s:?}");
+        // Not even the observed comb was searched: it would cost as much as one shuffle.
+        assert!(s
+            .faults
+            .iter()
+            .all(|f| f.score == 0.0 && f.teeth_deg.is_empty()));
         assert!(!s.any_significant);
         let off = CombScanConfig {
             enabled: false,
