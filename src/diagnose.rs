@@ -736,11 +736,11 @@ pub fn assess(
     } else {
         Recurrence::Unchecked
     };
-    extents.extend(
-        companions
-            .iter()
-            .map(|c| GroupExtent::point(c.angle_deg).with_recurrence(unseen)),
-    );
+    extents.extend(companions.iter().map(|c| {
+        GroupExtent::point(c.angle_deg)
+            .with_recurrence(unseen)
+            .as_companion()
+    }));
     let matching = matching::match_hypotheses(&extents, &hyp, &covered, &cfg.matching);
     let group_confidence = confidence::groups(hist, peaks, &cfg.confidence);
     // Companions count in the verdict's confidence by their margin over their own threshold.
@@ -895,22 +895,24 @@ fn explain(
             at.join(", ")
         )
     };
-    let scan_best = ev
+    // Verdicts of the comb scan (see `assess`): the groups named no fault.
+    let scanned = ev.verdict.fault().and_then(|f| ev.comb_scan.of(f));
+    let most_significant = ev
         .comb_scan
         .faults
         .iter()
         .min_by(|a, b| a.p_value.total_cmp(&b.p_value));
-    match (ev.verdict, scan_best) {
-        (v, Some(b)) if v != m.verdict && v.fault().is_some() => {
+    match (ev.verdict, scanned, most_significant) {
+        (v, Some(b), _) if v != m.verdict => {
             return format!(
-                "{} do not single out a fault type, but the histogram's bands line up on a comb \
+                "{}, but the histogram's bands line up on a comb \
                  of the {} characteristic angle: {} teeth {:.1}° apart (nominal {:.1}°), p = \
                  {:.3} against the same bands shuffled ({:.4} needed), clearly ahead of the \
                  other faults' combs. Confidence {:.2}.{orders}",
                 if groups.is_empty() {
-                    "No single band is significant, and the peak groups".to_string()
+                    "No band of the histogram is significant on its own".to_string()
                 } else {
-                    format!("The {counted}")
+                    format!("The {counted} do not single out a fault type")
                 },
                 spoken(b.fault),
                 b.teeth_deg.len(),
@@ -921,7 +923,7 @@ fn explain(
                 ev.confidence
             );
         }
-        (Verdict::Unidentified, Some(b)) if m.verdict == Verdict::None => {
+        (Verdict::Unidentified, _, Some(b)) if m.verdict == Verdict::None => {
             return format!(
                 "No band of the histogram is significant on its own, but bands line up on a comb \
                  more than chance allows (best: the {} angle, {} teeth {:.1}° apart, p = {:.3}, \

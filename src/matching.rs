@@ -80,8 +80,9 @@
 //! - no group: [`Verdict::None`];
 //! - groups none of which was seen to recur (none [`Recurrence::Verified`]): on a record that
 //!   tests recurrence, groups at the unchecked ends of strokes; on one that cannot (one-way
-//!   rotation, a single pass: [`Recurrence::Untestable`]), two or more groups. Each could be a
-//!   one-off impulse, so only a comb can show a fault: the fault with the most evidence if it
+//!   rotation, a single pass: [`Recurrence::Untestable`]), two or more groups seen in the
+//!   histogram (a lone group with the companions of [`crate::companion`] keeps the rules
+//!   below). Each could be a one-off impulse, so only a comb can show a fault: the fault with the most evidence if it
 //!   reaches [`MatchConfig::unchecked_min_evidence`] and beats the runner-up by the margin,
 //!   [`Verdict::Unidentified`] if it reaches it without the margin, else [`Verdict::None`].
 //!   (On the dev set, 300 cases, holding one-way and one-pass records to this rule too took
@@ -129,11 +130,11 @@ pub struct MatchConfig {
     /// ln 3 ≈ 1.1: the best comb is three times likelier.
     pub decisive_margin: f64,
     /// When no group was seen to recur (none [`Recurrence::Verified`]: at the ends of strokes,
-    /// on two passes in one direction, or, with two or more groups, on a record that cannot
-    /// test recurrence: one-way rotation, one pass), a one-off impulse cannot be told from a
-    /// hit by its group; only a comb can show a fault. The verdict is then `none` unless the
-    /// best comb reaches this evidence (natural log). A lone untestable group stays
-    /// `unidentified`. Default 2.0: about 7 times likelier than chance; two or three
+    /// on two passes in one direction, or, with two or more groups seen in the histogram, on
+    /// a record that cannot test recurrence: one-way rotation, one pass), a one-off impulse
+    /// cannot be told from a hit by its group; only a comb can show a fault. The verdict is
+    /// then `none` unless the best comb reaches this evidence (natural log). A lone
+    /// untestable group, with or without companions, keeps the ordinary rules. Default 2.0: about 7 times likelier than chance; two or three
     /// impulses that happen to fit a comb among several reach 0.5–1.5.
     pub unchecked_min_evidence: f64,
     /// Score factors for each covered but missing intermediate hit: outer race, inner race,
@@ -322,6 +323,9 @@ pub struct GroupExtent {
     pub last_deg: f64,
     /// Whether a recurrence check passed ([`crate::peaks::Recurrence`]).
     pub recurrence: Recurrence,
+    /// Found by the targeted search around a lone group ([`crate::companion`]) rather than
+    /// seen in the histogram.
+    pub companion: bool,
 }
 
 impl GroupExtent {
@@ -336,12 +340,21 @@ impl GroupExtent {
             first_deg,
             last_deg,
             recurrence: Recurrence::Verified,
+            companion: false,
         }
     }
 
     /// The same group, with another recurrence status.
     pub fn with_recurrence(self, recurrence: Recurrence) -> Self {
         Self { recurrence, ..self }
+    }
+
+    /// The same group, marked as a companion.
+    pub fn as_companion(self) -> Self {
+        Self {
+            companion: true,
+            ..self
+        }
     }
 
     /// Midpoint, degrees.
@@ -602,8 +615,11 @@ pub fn match_hypotheses(
     let decisive = best.score - second >= cfg.decisive_margin;
     // Several groups none of which could be checked for recurrence (one-way rotation, one
     // pass): each could be a one-off impulse, as on a stroke's unchecked ends. A lone group
-    // stays `unidentified`: it is what a fault shows on a short record.
-    let untestable = groups.len() >= 2
+    // stays `unidentified` (it is what a fault shows on a short record), and a lone group
+    // with companions keeps the ordinary rules: companions are evidence of a type, found where
+    // a hypothesis predicted them, not groups seen on their own.
+    let seen = groups.iter().filter(|g| !g.companion).count();
+    let untestable = seen >= 2
         && groups
             .iter()
             .all(|g| g.recurrence == Recurrence::Untestable);
@@ -1278,6 +1294,13 @@ mod tests {
         );
         assert_eq!(
             match_hypotheses(&untestable, &h, &[], &cfg).verdict,
+            Verdict::OuterRace
+        );
+        // A lone group and a companion found where the outer race predicted it: the ordinary
+        // rules, as for the lone group alone.
+        let with_companion = [untestable[0], untestable[1].as_companion()];
+        assert_eq!(
+            match_hypotheses(&with_companion, &h, &[], &strict).verdict,
             Verdict::OuterRace
         );
     }
