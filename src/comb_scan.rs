@@ -423,6 +423,12 @@ mod tests {
         Hypotheses::new(&g, &MatchConfig::default())
     }
 
+    /// Every band tested, 1° bands from 0°, a threshold of z = 6, the default settings.
+    fn scan_all(z: &[f64], h: &Hypotheses) -> CombScan {
+        let tested = vec![true; z.len()];
+        scan(z, &tested, 0.0, 1.0, h, 6.0, &CombScanConfig::default())
+    }
+
     fn noise(n: usize, seed: u64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         (0..n)
@@ -451,15 +457,7 @@ mod tests {
             // A 300° stroke at 1° bands; hits at z ≈ 4.5, below a threshold of 6, with 1 % slip.
             let mut z = noise(300, seed);
             add_comb(&mut z, 15.0 + seed as f64, ball * 1.01, 4.5, seed);
-            let s = scan(
-                &z,
-                &[true; 300],
-                0.0,
-                1.0,
-                &h,
-                6.0,
-                &CombScanConfig::default(),
-            );
+            let s = scan_all(&z, &h);
             if s.decisive == Some(FaultKind::Ball) {
                 isolated += 1;
             }
@@ -479,15 +477,7 @@ mod tests {
         for seed in 0..10 {
             let mut z = noise(420, 100 + seed);
             add_comb(&mut z, 10.0 + 3.0 * seed as f64, outer, 5.0, seed);
-            let s = scan(
-                &z,
-                &[true; 420],
-                0.0,
-                1.0,
-                &h,
-                6.0,
-                &CombScanConfig::default(),
-            );
+            let s = scan_all(&z, &h);
             assert!(
                 s.decisive.is_none() || s.decisive == Some(FaultKind::OuterRace),
                 "seed {seed}: {s:?}"
@@ -511,15 +501,7 @@ mod tests {
                 let j = rng.random_range(0..250);
                 z[j] += rng.random_range(5.0..40.0);
             }
-            let s = scan(
-                &z,
-                &[true; 250],
-                0.0,
-                1.0,
-                &h,
-                6.0,
-                &CombScanConfig::default(),
-            );
+            let s = scan_all(&z, &h);
             significant += usize::from(s.any_significant);
         }
         assert!(
@@ -536,15 +518,7 @@ mod tests {
             // Entry and exit of one spall, far above any threshold.
             z[140] += 40.0;
             z[143] += 25.0;
-            let s = scan(
-                &z,
-                &[true; 300],
-                0.0,
-                1.0,
-                &h,
-                6.0,
-                &CombScanConfig::default(),
-            );
+            let s = scan_all(&z, &h);
             assert!(!s.any_significant, "seed {seed}: {s:?}");
         }
     }
@@ -558,15 +532,9 @@ mod tests {
         for t in 0..6 {
             z[(20.0 + ball * t as f64).round() as usize] = 4.5;
         }
-        let s = scan(
-            &z,
-            &tested,
-            -150.0,
-            1.0,
-            &h,
-            6.0,
-            &CombScanConfig::default(),
-        );
+        let from_origin =
+            |tested: &[bool]| scan(&z, tested, -150.0, 1.0, &h, 6.0, &CombScanConfig::default());
+        let s = from_origin(&tested);
         let b = s.of(FaultKind::Ball).unwrap();
         assert_eq!(s.decisive, Some(FaultKind::Ball));
         assert_eq!(b.teeth_deg.len(), 6);
@@ -579,15 +547,7 @@ mod tests {
         for t in 0..6 {
             tested[(20.0 + ball * t as f64).round() as usize] = false;
         }
-        let s = scan(
-            &z,
-            &tested,
-            -150.0,
-            1.0,
-            &h,
-            6.0,
-            &CombScanConfig::default(),
-        );
+        let s = from_origin(&tested);
         assert!(!s.any_significant);
         assert_eq!(s.of(FaultKind::Ball).unwrap().score, 0.0);
     }
