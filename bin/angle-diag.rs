@@ -338,6 +338,7 @@ fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
             histogram: &d.histogram,
             peaks: &d.peaks,
             matching: &d.matching,
+            comb_scan: Some(&d.comb_scan),
             angles: d.angles,
             title: name.clone(),
             subtitle: format!(

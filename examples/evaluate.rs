@@ -915,6 +915,7 @@ fn main() {
                 histogram: &d.histogram,
                 peaks: &d.peaks,
                 matching: &d.matching,
+                comb_scan: Some(&d.comb_scan),
                 angles: d.angles,
                 title: format!("case {seed}"),
                 subtitle: String::new(),

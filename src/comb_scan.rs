@@ -76,7 +76,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::bearing::FaultKind;
-use crate::matching::{FaultAngle, Hypotheses};
+use crate::matching::{FaultAngle, Hypotheses, Verdict};
 
 /// Comb-scan settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -190,11 +190,22 @@ impl CombScan {
     }
 }
 
+/// The verdict from the groups' verdict ([`crate::matching::MatchResult::verdict`]) and the
+/// scan (see the module docs): where the groups name no fault, a decisive scan names it, and a
+/// significant one turns `none` into `unidentified`.
+pub fn combine(groups: Verdict, scan: &CombScan) -> Verdict {
+    match (groups, scan.decisive) {
+        (Verdict::None | Verdict::Unidentified, Some(f)) => f.into(),
+        (Verdict::None, None) if scan.any_significant => Verdict::Unidentified,
+        (v, _) => v,
+    }
+}
+
 /// The spacings (in bands) a fault's combs are tried at.
 fn spacings_bands(h: &FaultAngle, n: usize, bin_width_deg: f64) -> Vec<f64> {
     let lo = h.window_deg[0] / bin_width_deg;
     let hi = h.window_deg[1] / bin_width_deg;
-    if lo.is_nan() || lo <= 0.0 || !hi.is_finite() || hi < lo {
+    if lo <= 0.0 || !lo.is_finite() || !hi.is_finite() || hi < lo {
         return Vec::new();
     }
     // Intervals the longest comb spans; the last tooth may move half a band per step.
@@ -254,8 +265,9 @@ fn tooth_values(c: &[f64], reach: usize, out: &mut Vec<f64>) {
 }
 
 /// Scans the z-profile of a histogram (`z[k]` of band `k`, `tested[k]` whether it was
-/// tested; bands `bin_width_deg` wide from `origin_deg`) for combs of every fault's characteristic angle.
-/// `z_cap` is the histogram-wide significance threshold. See the module docs.
+/// tested; bands `bin_width_deg` wide from `origin_deg`) for combs of every fault's
+/// characteristic angle. `z_cap` is the histogram-wide significance threshold. See the module
+/// docs.
 pub fn scan(
     z: &[f64],
     tested: &[bool],
@@ -269,7 +281,7 @@ pub fn scan(
     if !cfg.enabled {
         return CombScan::not_run(hyp, "turned off", cfg);
     }
-    if n < 3 || bin_width_deg.is_nan() || bin_width_deg <= 0.0 || !bin_width_deg.is_finite() {
+    if n < 3 || bin_width_deg <= 0.0 || !bin_width_deg.is_finite() {
         return CombScan::not_run(hyp, "too few bands", cfg);
     }
     let cap = (z_cap - cfg.z_floor).max(0.0);

@@ -767,17 +767,13 @@ pub fn assess(
         peaks.z_threshold,
         &cfg.comb_scan,
     );
-    let verdict = match (matching.verdict, comb_scan.decisive) {
-        (Verdict::None | Verdict::Unidentified, Some(f)) => {
-            confidence = confidence::comb_scan(&comb_scan, f, &cfg.confidence);
-            f.into()
-        }
-        (Verdict::None, None) if comb_scan.any_significant => {
-            confidence = confidence::comb_scan_presence(&comb_scan, &cfg.confidence);
-            Verdict::Unidentified
-        }
-        (v, _) => v,
-    };
+    let verdict = comb_scan::combine(matching.verdict, &comb_scan);
+    if verdict != matching.verdict {
+        confidence = match verdict.fault() {
+            Some(f) => confidence::comb_scan(&comb_scan, f, &cfg.confidence),
+            None => confidence::comb_scan_presence(&comb_scan, &cfg.confidence),
+        };
+    }
     let fault = verdict.fault();
     let on_comb = fault
         .and_then(|f| matching.comb(f))

@@ -25,14 +25,17 @@
 //!   group. Where the measured spacing differs from α (cage slip), the comb visibly drifts
 //!   away from the groups further from its anchor, which is the honest picture. A comb
 //!   whose lines would fall closer than [`MIN_COMB_SPACING_PX`] is not drawn (it would paint
-//!   the plot solid) and the legend says so.
+//!   the plot solid) and the legend says so. When the verdict is the comb scan's
+//!   ([`crate::comb_scan`]: the groups named no fault, [`HistogramFigure::comb_scan`] given),
+//!   the solid comb is the scan's: anchored at its first tooth, at its fitted spacing.
 //! - **Direction lines**: when the shaft moved both ways, thin lines give the forward and
 //!   reverse histograms, divided by the same factor as the bars (the largest all-direction
 //!   band mean), so the three are comparable. They are left out when bands are narrower than
 //!   [`MIN_DIRECTION_BAND_PX`]: on a 300-band histogram their band-to-band noise only hides
 //!   the bars (try 3–5° bands to see them).
 //! - **Title**: the caller's title and subtitle and the verdict, with the measured and
-//!   expected spacing of the best pair for a named fault.
+//!   expected spacing of the best pair for a named fault (or the comb scan's spacing and
+//!   p-value when the verdict is the scan's).
 //!
 //! # Conventions
 //! - The x axis spans [`AngleHistogram::range_deg`], the band edges, in degrees.
@@ -79,6 +82,7 @@
 //!     histogram: &h,
 //!     peaks: &peaks,
 //!     matching: &matching,
+//!     comb_scan: None,
 //!     angles,
 //!     title: "example.csv".into(),
 //!     subtitle: "1° bands".into(),
@@ -96,6 +100,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::bearing::{CharacteristicAngles, FaultKind};
+use crate::comb_scan::{self, CombScan, FaultCombScan};
 use crate::error::PlotError;
 use crate::histogram::{AngleHistogram, BandStatistic, DIRECTION_ROWS};
 use crate::matching::{MatchResult, SpacingMatch, Verdict};
@@ -140,8 +145,11 @@ pub struct HistogramFigure<'a> {
     pub histogram: &'a AngleHistogram,
     /// Peaks and groups found in it.
     pub peaks: &'a PeakAnalysis,
-    /// Spacing matches and the verdict.
+    /// Spacing matches and the groups' verdict.
     pub matching: &'a MatchResult,
+    /// The comb scan ([`crate::comb_scan`]), if it ran: where the groups name no fault, the
+    /// figure shows its verdict and draws its comb.
+    pub comb_scan: Option<&'a CombScan>,
     /// The bearing's fault characteristic angles, degrees.
     pub angles: CharacteristicAngles,
     /// First header line, e.g. the file name. The verdict follows on the second line.
@@ -484,10 +492,39 @@ fn comb_anchor(fig: &HistogramFigure, kind: FaultKind) -> Option<f64> {
     .filter(|a| a.is_finite())
 }
 
+/// The verdict shown: the groups', or the comb scan's where the groups name no fault.
+fn shown_verdict(fig: &HistogramFigure) -> Verdict {
+    fig.comb_scan.map_or(fig.matching.verdict, |c| {
+        comb_scan::combine(fig.matching.verdict, c)
+    })
+}
+
+/// The comb scan's comb, when the verdict's fault is the scan's rather than the groups'.
+fn scan_comb<'a>(fig: &HistogramFigure<'a>) -> Option<&'a FaultCombScan> {
+    let fault = shown_verdict(fig).fault()?;
+    if fig.matching.verdict.fault() == Some(fault) {
+        return None;
+    }
+    fig.comb_scan?.of(fault).filter(|c| !c.teeth_deg.is_empty())
+}
+
 /// The verdict sentence and its colour.
 fn verdict_line(fig: &HistogramFigure) -> (String, RGBColor) {
     let groups = fig.peaks.groups.len();
-    match fig.matching.verdict {
+    if let Some(c) = scan_comb(fig) {
+        let name = fault_name(c.fault);
+        return (
+            format!(
+                "Verdict: {name} — faint hits on a comb {:.1}° apart (expected {:.1}°; comb scan, \
+                 p = {:.3})",
+                c.spacing_deg,
+                fig.angles.of(c.fault),
+                c.p_value
+            ),
+            comb_colour(c.fault),
+        );
+    }
+    match shown_verdict(fig) {
         Verdict::None => (
             "Verdict: no fault seen — no significant peak group".to_string(),
             NO_FAULT,
@@ -684,7 +721,7 @@ fn draw_impl<DB: DrawingBackend>(
         .map_err(draw_err)?;
 
     // Combs: faint ones behind the bars, the verdict's on top.
-    let matched = fig.matching.verdict.fault();
+    let matched = shown_verdict(fig).fault();
     let max_lines = (span / (MIN_COMB_SPACING_PX * deg_per_px)).floor().max(0.0) as usize;
     let mut comb_drawn = [false; 3];
     for (i, &kind) in FaultKind::ALL.iter().enumerate() {
@@ -745,12 +782,14 @@ fn draw_impl<DB: DrawingBackend>(
         )))
         .map_err(draw_err)?;
 
-    // The matched comb.
+    // The matched comb: the groups', or the comb scan's at its fitted spacing.
     if let Some(kind) = matched {
         let i = FaultKind::ALL.iter().position(|&k| k == kind).unwrap_or(0);
-        if let Some(lines) = comb_anchor(fig, kind)
-            .and_then(|a| comb_positions(a, fig.angles.of(kind), x.0, x.1, max_lines))
-        {
+        let (anchor, alpha) = match scan_comb(fig) {
+            Some(c) => (c.teeth_deg.first().copied(), c.spacing_deg),
+            None => (comb_anchor(fig, kind), fig.angles.of(kind)),
+        };
+        if let Some(lines) = anchor.and_then(|a| comb_positions(a, alpha, x.0, x.1, max_lines)) {
             comb_drawn[i] = true;
             let style = comb_colour(kind)
                 .mix(0.9)
@@ -992,7 +1031,7 @@ fn draw_legend<DB: DrawingBackend>(
     y += row + px(8.0);
     area.draw_text("Characteristic angles", &heading, (x0, y))
         .map_err(de)?;
-    let matched = fig.matching.verdict.fault();
+    let matched = shown_verdict(fig).fault();
     for (i, &kind) in FaultKind::ALL.iter().enumerate() {
         y += row;
         let colour = comb_colour(kind);
@@ -1118,6 +1157,7 @@ mod tests {
                 histogram: &self.h,
                 peaks: &self.peaks,
                 matching: &self.matching,
+                comb_scan: None,
                 angles: paper_angles(),
                 title: "synthetic-oscillation.csv".into(),
                 subtitle: "band 800–5000 Hz · 1° bands · envelope".into(),
@@ -1329,6 +1369,81 @@ mod tests {
         assert_eq!(one.peaks.groups.len(), 1);
         let (text, _) = verdict_line(&one.figure());
         assert!(text.contains("one peak group, at 100.5°"), "{text}");
+    }
+
+    /// Where the groups name no fault and the comb scan does, the figure shows the scan's
+    /// verdict and draws its comb through the scan's teeth, at the scan's spacing.
+    #[test]
+    fn a_comb_scan_verdict_is_shown_and_its_comb_drawn() {
+        let none = Case::new(oscillating(&[], 5));
+        assert_eq!(none.matching.verdict, Verdict::None);
+        let ball = |significant| FaultCombScan {
+            fault: FaultKind::Ball,
+            score: 12.0,
+            spacing_deg: 42.0,
+            teeth_deg: vec![20.5, 62.5, 104.5, 146.5],
+            permutations: 999,
+            p_value: if significant { 0.001 } else { 0.4 },
+            standardised: 6.0,
+            significant,
+            skipped: None,
+        };
+        let scan = |significant: bool| {
+            let other = |fault| FaultCombScan {
+                fault,
+                score: 0.0,
+                teeth_deg: Vec::new(),
+                p_value: 1.0,
+                standardised: 0.0,
+                significant: false,
+                ..ball(false)
+            };
+            CombScan {
+                faults: vec![
+                    other(FaultKind::OuterRace),
+                    other(FaultKind::InnerRace),
+                    ball(significant),
+                ],
+                decisive: significant.then_some(FaultKind::Ball),
+                any_significant: significant,
+                p_threshold: 0.01 / 3.0,
+                decisive_margin: 2.0,
+            }
+        };
+        let decisive = scan(true);
+        let fig = HistogramFigure {
+            comb_scan: Some(&decisive),
+            ..none.figure()
+        };
+        let (text, colour) = verdict_line(&fig);
+        assert!(
+            text.contains("ball") && text.contains("comb scan"),
+            "{text}"
+        );
+        assert_eq!(colour, comb_colour(FaultKind::Ball));
+        // The comb is drawn solid in the ball's colour at the teeth, not between them.
+        let (buf, g) = render_rgb(&fig, 1200, 600).unwrap();
+        let y = (g.y_px.0 + g.y_px.1) / 2;
+        let is_ball = |x: f64| {
+            let [r, gr, b] = pixel(&buf, g.pixel_x(x), y);
+            let c = comb_colour(FaultKind::Ball);
+            (i32::from(r) - i32::from(c.0)).abs() < 40
+                && (i32::from(gr) - i32::from(c.1)).abs() < 40
+                && (i32::from(b) - i32::from(c.2)).abs() < 40
+        };
+        assert!(is_ball(104.5) && is_ball(146.5));
+        assert!(!is_ball(125.5));
+        // A scan that is not significant changes nothing; nor does no scan.
+        let quiet = scan(false);
+        for fig in [
+            HistogramFigure {
+                comb_scan: Some(&quiet),
+                ..none.figure()
+            },
+            none.figure(),
+        ] {
+            assert!(verdict_line(&fig).0.contains("no fault seen"));
+        }
     }
 
     #[test]
