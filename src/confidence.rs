@@ -194,7 +194,6 @@ fn group_confidence(
     }
 }
 
-/// The confidence of the verdict (see the module docs).
 /// The confidence of a verdict the comb scan isolated ([`crate::comb_scan`]): `L(min(x_p,
 /// x_s))`, with `x_p = log₁₀(p_thr / p)` (0 on the p-value threshold, 1 ten times below it)
 /// and `x_s` the standardised-score margin over the runner-up relative to the decisive margin,

@@ -82,9 +82,10 @@
 //!   tests recurrence, groups at the unchecked ends of strokes; on one that cannot (one-way
 //!   rotation, a single pass: [`Recurrence::Untestable`]), two or more groups seen in the
 //!   histogram (a lone group with the companions of [`crate::companion`] keeps the rules
-//!   below). Each could be a one-off impulse, so only a comb can show a fault: the fault with the most evidence if it
-//!   reaches [`MatchConfig::unchecked_min_evidence`] and beats the runner-up by the margin,
-//!   [`Verdict::Unidentified`] if it reaches it without the margin, else [`Verdict::None`].
+//!   below). Each could be a one-off impulse, so only a comb can show a fault: the fault
+//!   with the most evidence if it reaches [`MatchConfig::unchecked_min_evidence`] and beats
+//!   the runner-up by the margin, [`Verdict::Unidentified`] if it reaches it without the
+//!   margin, else [`Verdict::None`].
 //!   (On the dev set, 300 cases, holding one-way and one-pass records to this rule too took
 //!   false alarms from 0.15 to 0.10, at a cost of detection 0.81 → 0.79 and isolation 0.58 →
 //!   0.57: pairs of hits seen once, which chance pairs of impulses match as often.)
@@ -134,8 +135,9 @@ pub struct MatchConfig {
     /// a record that cannot test recurrence: one-way rotation, one pass), a one-off impulse
     /// cannot be told from a hit by its group; only a comb can show a fault. The verdict is
     /// then `none` unless the best comb reaches this evidence (natural log). A lone
-    /// untestable group, with or without companions, keeps the ordinary rules. Default 2.0: about 7 times likelier than chance; two or three
-    /// impulses that happen to fit a comb among several reach 0.5–1.5.
+    /// untestable group, with or without companions, keeps the ordinary rules. Default 2.0:
+    /// about 7 times likelier than chance; two or three impulses that happen to fit a comb
+    /// among several reach 0.5–1.5.
     pub unchecked_min_evidence: f64,
     /// Score factors for each covered but missing intermediate hit: outer race, inner race,
     /// ball. Default [0.25, 0.85, 0.4] (see the module docs).
