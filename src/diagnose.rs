@@ -921,10 +921,14 @@ fn explain(
         }
         (Verdict::Unidentified, _, Some(b)) if m.verdict == Verdict::None => {
             return format!(
-                "No band of the histogram is significant on its own, but bands line up on a comb \
-                 more than chance allows (best: the {} angle, {} teeth {:.1}° apart, p = {:.3}, \
-                 {:.4} needed), so a fault is present; the combs of the fault types are too \
-                 close to isolate it (confidence {:.2}).{orders}",
+                "{}, but bands line up on a comb more than chance allows (best: the {} angle, {} \
+                 teeth {:.1}° apart, p = {:.3}, {:.4} needed), so a fault is present; the combs \
+                 of the fault types are too close to isolate it (confidence {:.2}).{orders}",
+                if groups.is_empty() {
+                    "No band of the histogram is significant on its own".to_string()
+                } else {
+                    format!("The {counted} were not seen to recur and make no comb of their own")
+                },
                 spoken(b.fault),
                 b.teeth_deg.len(),
                 b.spacing_deg,
