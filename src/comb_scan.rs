@@ -238,7 +238,9 @@ fn best_comb(tooth: &[f64], spacings: &[f64]) -> (f64, f64, f64) {
             let mut teeth = 0;
             let mut pos = p as f64;
             while pos < n as f64 - 0.5 {
-                let v = tooth[pos.round() as usize];
+                // `pos ≥ 0`: rounds as `pos.round()` does, without the library call (a sixth of
+                // the scan's time in a profile).
+                let v = tooth[(pos + 0.5) as usize];
                 if v > 0.0 {
                     sum += v;
                     teeth += 1;
