@@ -12,28 +12,17 @@ use angle_diag::comb_scan::{scan, CombScanConfig};
 use angle_diag::matching::{Hypotheses, MatchConfig};
 use angle_diag::{BearingGeometry, FaultKind};
 use criterion::{criterion_group, criterion_main, Criterion};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
-/// A seeded uniform stream on [0, 1) (Knuth's MMIX LCG).
-fn lcg(seed: u64) -> impl FnMut() -> f64 {
-    let mut s = seed;
-    move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// Noise (a sum of uniforms, roughly normal), five strong impulses and faint hits one ball
+/// Gaussian noise, five strong impulses and faint hits one ball
 /// angle apart.
 fn profile(n: usize, ball_deg: f64) -> Vec<f64> {
-    let mut u = lcg(n as u64);
-    let mut z: Vec<f64> = (0..n)
-        .map(|_| (0..12).map(|_| u()).sum::<f64>() - 6.0)
-        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
+    let mut z: Vec<f64> = (0..n).map(|_| rng.sample(StandardNormal)).collect();
     for _ in 0..5 {
-        let j = (u() * n as f64) as usize % n;
-        z[j] += 20.0;
+        z[rng.random_range(0..n)] += 20.0;
     }
     let mut x = 10.0;
     while x < n as f64 - 1.0 {
