@@ -856,6 +856,65 @@ fn order_clause(ev: &OrderEvidence, verdict: Verdict) -> String {
     }
 }
 
+/// The explanation of a verdict the comb scan gave (see [`assess`]: the groups named no
+/// fault), if it gave one. `counted` names the groups ("3 peak groups").
+fn comb_scan_explanation(
+    ev: &Assessment,
+    no_groups: bool,
+    counted: &str,
+    angles: &CharacteristicAngles,
+    orders: &str,
+) -> Option<String> {
+    let scan = &ev.comb_scan;
+    let groups_verdict = ev.matching.verdict;
+    if ev.verdict == groups_verdict {
+        return None;
+    }
+    // How the groups fell short, when there are any.
+    let lead = |groups_fell_short: String| {
+        if no_groups {
+            "No band of the histogram is significant on its own".to_string()
+        } else {
+            groups_fell_short
+        }
+    };
+    if let Some(b) = ev.verdict.fault().and_then(|f| scan.of(f)) {
+        return Some(format!(
+            "{}, but the histogram's bands line up on a comb of the {} characteristic angle: {} \
+             teeth {:.1}° apart (nominal {:.1}°), p = {:.3} against the same bands shuffled \
+             ({:.4} needed), clearly ahead of the other faults' combs. Confidence \
+             {:.2}.{orders}",
+            lead(format!("The {counted} do not single out a fault type")),
+            spoken(b.fault),
+            b.teeth_deg.len(),
+            b.spacing_deg,
+            angles.of(b.fault),
+            b.p_value,
+            scan.p_threshold,
+            ev.confidence
+        ));
+    }
+    let b = scan
+        .faults
+        .iter()
+        .min_by(|a, b| a.p_value.total_cmp(&b.p_value))
+        .filter(|_| ev.verdict == Verdict::Unidentified && groups_verdict == Verdict::None)?;
+    Some(format!(
+        "{}, but bands line up on a comb more than chance allows (best: the {} angle, {} teeth \
+         {:.1}° apart, p = {:.3}, {:.4} needed), so a fault is present; the combs of the fault \
+         types are too close to isolate it (confidence {:.2}).{orders}",
+        lead(format!(
+            "The {counted} were not seen to recur and make no comb of their own"
+        )),
+        spoken(b.fault),
+        b.teeth_deg.len(),
+        b.spacing_deg,
+        b.p_value,
+        scan.p_threshold,
+        ev.confidence
+    ))
+}
+
 fn explain(
     ev: &Assessment,
     peaks: &PeakAnalysis,
@@ -891,53 +950,8 @@ fn explain(
             at.join(", ")
         )
     };
-    // Verdicts of the comb scan (see `assess`): the groups named no fault.
-    let scanned = ev.verdict.fault().and_then(|f| ev.comb_scan.of(f));
-    let most_significant = ev
-        .comb_scan
-        .faults
-        .iter()
-        .min_by(|a, b| a.p_value.total_cmp(&b.p_value));
-    match (ev.verdict, scanned, most_significant) {
-        (v, Some(b), _) if v != m.verdict => {
-            return format!(
-                "{}, but the histogram's bands line up on a comb \
-                 of the {} characteristic angle: {} teeth {:.1}° apart (nominal {:.1}°), p = \
-                 {:.3} against the same bands shuffled ({:.4} needed), clearly ahead of the \
-                 other faults' combs. Confidence {:.2}.{orders}",
-                if groups.is_empty() {
-                    "No band of the histogram is significant on its own".to_string()
-                } else {
-                    format!("The {counted} do not single out a fault type")
-                },
-                spoken(b.fault),
-                b.teeth_deg.len(),
-                b.spacing_deg,
-                angles.of(b.fault),
-                b.p_value,
-                ev.comb_scan.p_threshold,
-                ev.confidence
-            );
-        }
-        (Verdict::Unidentified, _, Some(b)) if m.verdict == Verdict::None => {
-            return format!(
-                "{}, but bands line up on a comb more than chance allows (best: the {} angle, {} \
-                 teeth {:.1}° apart, p = {:.3}, {:.4} needed), so a fault is present; the combs \
-                 of the fault types are too close to isolate it (confidence {:.2}).{orders}",
-                if groups.is_empty() {
-                    "No band of the histogram is significant on its own".to_string()
-                } else {
-                    format!("The {counted} were not seen to recur and make no comb of their own")
-                },
-                spoken(b.fault),
-                b.teeth_deg.len(),
-                b.spacing_deg,
-                b.p_value,
-                ev.comb_scan.p_threshold,
-                ev.confidence
-            );
-        }
-        _ => {}
+    if let Some(text) = comb_scan_explanation(ev, groups.is_empty(), &counted, angles, &orders) {
+        return text;
     }
     match m.verdict {
         Verdict::None if !groups.is_empty() => {
