@@ -39,15 +39,20 @@
 //!   60 Hz, 1–5 harmonics, fundamental U 0–2 × the noise RMS).
 //!
 //! # Ground truth
-//! From the generator's impact list: impacts closer than 15° form one hit group, a group counts
+//! From the generator's impact list: impacts closer than min(15°, 0.4 α) form one hit group (α
+//! the fault's characteristic angle: on a large slewing bearing α is a few degrees, and a
+//! fixed 15° merged its distinct hit locations into one; dev case 1296), a group counts
 //! when its strongest impact reaches a third of the strongest overall, and a faulty case is
-//! *identifiable* with two or more groups, *not isolable* with one.
+//! *identifiable* with two or more groups, *not isolable* with one, or when another fault kind's
+//! characteristic angle lies within the largest slip (3 %) of the true one's, so that no
+//! spacing can tell the two apart (dev case 1028: 3.77° and 3.69° on a pitch bearing).
 //!
 //! # Options
 //! `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
 //! mixed|catalogue|paper`, `--threads N`, `--direction-z Z` (the peak stage's cross-direction consistency threshold;
 //! `-inf` turns it off), `--trim-z Z` and `--trim-ratio R` (the strongest-pass-out check's
-//! absolute and relative thresholds), `--unchecked-evidence E` (the comb evidence groups need
+//! absolute and relative thresholds), `--min-independent K` (the band search's narrowest band
+//! on a fast shaft, in independent envelope values per angle band), `--unchecked-evidence E` (the comb evidence groups need
 //! when none was seen to recur), `--band LO:HI` (a fixed band for every case), `--oracle-band`
 //! (each case's band from its true resonance, ± max(2ζf, 150 Hz): the band search's share of
 //! the misses), `--consistency required|report` (the cross-pass consistency test of
@@ -73,7 +78,12 @@ use angle_diag::matching::Verdict;
 use angle_diag::synth::{
     self, AngleChannel, MotionProfile, ResonanceMode, SpeedModulation, SynthConfig,
 };
-use angle_diag::{FaultKind, Recording};
+use angle_diag::{BearingGeometry, FaultKind, Recording};
+
+/// Impacts closer than this form one ground-truth hit group (at most; see [`truth`]).
+const MERGE_DEG: f64 = 15.0;
+/// The largest cage slip the set draws (3 %).
+const MAX_SLIP: f64 = 0.03;
 
 /// `--direction-z`: overrides [`angle_diag::peaks::PeakConfig::direction_consistency_z`].
 static DIRECTION_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
@@ -83,6 +93,9 @@ static TRIM_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 static NO_ANGLE_SCREEN: std::sync::OnceLock<()> = std::sync::OnceLock::new();
 /// `--trim-ratio`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_ratio`].
 static TRIM_RATIO: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+/// `--min-independent K`: overrides
+/// [`angle_diag::band::BandSearchConfig::min_independent_samples`].
+static MIN_INDEPENDENT: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--unchecked-evidence`: overrides [`angle_diag::matching::MatchConfig::unchecked_min_evidence`].
 static UNCHECKED_EVIDENCE: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--band LO:HI`: a fixed band instead of the automatic choice (to study the band search).
@@ -112,6 +125,9 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     }
     if let Some(&r) = TRIM_RATIO.get() {
         cfg.peaks.strongest_pass_out_ratio = r;
+    }
+    if let Some(&k) = MIN_INDEPENDENT.get() {
+        cfg.band_search.min_independent_samples = k;
     }
 
     if let Some(&e) = UNCHECKED_EVIDENCE.get() {
@@ -322,7 +338,7 @@ fn draw_case(seed: u64, bearings: Bearings) -> Case {
         ("8-12", d.range(8.0, 12.0))
     };
     cfg.snr = snr;
-    cfg.slip = d.range(0.0, 0.03);
+    cfg.slip = d.range(0.0, MAX_SLIP);
     cfg.slip_variation = d.range(0.0, 0.8);
     cfg.load_direction_deg = if d.chance(0.7) {
         270.0 + d.range(-20.0, 20.0)
@@ -379,10 +395,20 @@ fn draw_case(seed: u64, bearings: Bearings) -> Case {
     }
 }
 
-fn truth(out: &synth::SynthOutput, fault: Option<FaultKind>) -> Truth {
+fn truth(out: &synth::SynthOutput, fault: Option<FaultKind>, geometry: &BearingGeometry) -> Truth {
     let Some(kind) = fault else {
         return Truth::Healthy;
     };
+    // Impacts closer than this are one group: 15°, or less on a bearing whose hits are
+    // closer than 37.5° (a large slewing bearing's rollers hit every few degrees, and 15°
+    // would merge its distinct hit locations into one "group").
+    let angles = geometry.characteristic_angles_deg();
+    let spacing = match kind {
+        FaultKind::OuterRace => angles.outer_race,
+        FaultKind::InnerRace => angles.inner_race,
+        FaultKind::Ball => angles.ball,
+    };
+    let merge_deg = MERGE_DEG.min(0.4 * spacing);
     let max = out.impacts.iter().map(|h| h.amplitude).fold(0.0, f64::max);
     let mut strong: Vec<f64> = out
         .impacts
@@ -394,14 +420,21 @@ fn truth(out: &synth::SynthOutput, fault: Option<FaultKind>) -> Truth {
     let mut groups = 0;
     let mut last = f64::NEG_INFINITY;
     for a in strong {
-        if a - last > 15.0 {
+        if a - last > merge_deg {
             groups += 1;
         }
         last = a;
     }
+    // Two kinds whose characteristic angles lie closer than the largest slip the set draws
+    // space their hits alike: no spacing test can tell them apart (the outer and inner race
+    // of a large slewing bearing, 3.77° and 3.69° on the pitch-5mw; dev case 1028).
+    let alike = [angles.outer_race, angles.inner_race, angles.ball]
+        .iter()
+        .any(|&other| other != spacing && (spacing / other - 1.0).abs() < MAX_SLIP);
     match groups {
         0 => Truth::Healthy,
         1 => Truth::NotIsolable,
+        _ if alike => Truth::NotIsolable,
         _ => Truth::Fault(kind),
     }
 }
@@ -585,7 +618,7 @@ fn run_case(
             }
         }
     };
-    let t = truth(&out, case.cfg.fault);
+    let t = truth(&out, case.cfg.fault, &case.cfg.geometry);
     let csv = write_csv(&out, &case);
     let mut evidence = String::new();
     let mut verdict = read_back(&csv).and_then(|rec| {
@@ -819,6 +852,9 @@ fn main() {
     if let Some(r) = get("--trim-ratio").and_then(|s| s.parse::<f64>().ok()) {
         let _ = TRIM_RATIO.set(r);
     }
+    if let Some(k) = get("--min-independent").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = MIN_INDEPENDENT.set(k);
+    }
     if let Some(e) = get("--unchecked-evidence").and_then(|s| s.parse::<f64>().ok()) {
         let _ = UNCHECKED_EVIDENCE.set(e);
     }
@@ -865,7 +901,7 @@ fn main() {
         let out = generate(&mut case).expect("synth");
         println!(
             "truth {:?}; {} impacts, {} spurious; first impacts:",
-            truth(&out, case.cfg.fault),
+            truth(&out, case.cfg.fault, &case.cfg.geometry),
             out.impacts.len(),
             out.spurious.len()
         );

@@ -73,17 +73,26 @@
 //!
 //! # Narrow bands on a fast shaft
 //!
-//! The peak threshold of the pass-peak statistic assumes that a band value is the maximum of
-//! many independent noise samples, whose squared envelope then follows a Gumbel law
-//! ([`crate::peaks`]). A band of width B gives about B independent envelope samples per second;
-//! a shaft at speed ω crosses an angle band of width w in w/ω seconds. When B·w/ω is small the
-//! maximum is that of a few exponential variables, whose tail in median/MAD units is heavier
-//! than the Gumbel's (at the tail probability 2.4·10⁻⁶ of a 700-band search: 17.2 for one
-//! sample, 12.0 for five, 11.3 for twenty, 11.1 for the Gumbel), and the test gives false
-//! alarms. The dev evaluation showed exactly this: four of 36 healthy one-way cases at
-//! 6–50 RPM chose bands of 150–200 Hz and reported groups. So grid candidates narrower than
-//! [`BandSearchConfig::min_independent_samples`] · ω / w (ω the median speed of the moving
-//! samples) are left out.
+//! A band of width B gives about B independent envelope values per second; a shaft at speed
+//! ω crosses an angle band of width w in w/ω seconds, so each pass-peak term is the maximum
+//! of about k = B·w/ω independent values. The peak threshold allows for k exactly (the
+//! max-of-n law of [`crate::peaks`], with n = 1 + 1.2·k): when k is small the maximum of so
+//! few values has a much heavier tail than the Gumbel law of many. Before that law, a
+//! threshold set by the Gumbel law gave false alarms on narrow bands of fast shafts (four of
+//! 36 healthy one-way dev cases at 6–50 RPM chose bands of 150–200 Hz and reported groups),
+//! and grid candidates giving fewer than 20 values per angle band were left out; on those
+//! shafts that left only wide bands, in which faint hits drown (dev case 1188: 43 RPM, a
+//! resonance at 7.5 kHz, only the 500–9000 Hz band left, verdict `none`).
+//!
+//! With the exact thresholds the floor is [`BandSearchConfig::min_independent_samples`] = 2
+//! values per angle band (candidates narrower than 2·ω/w, ω the median speed of the moving
+//! samples, are left out): below about one, the envelope changes more slowly than the shaft
+//! crosses a band, neighbouring bands are no longer independent tests and a hit smears over
+//! several. On the dev set (300 cases; isolation / detection / false alarms / unidentified
+//! when not isolable) the floor of 20 with the exact thresholds gave 0.57 / 0.78 / 0.10 /
+//! 0.70, a floor of 2 gave 0.60 / 0.83 / 0.10 / 0.70 (one-way rotation: isolation 0.58 → 0.72,
+//! detection 0.65 → 0.84, false alarms 0.07 → 0.00) and a floor of 0.5 gave 0.61 / 0.82 / 0.12
+//! / 0.68.
 //!
 //! # Multiple testing
 //!
@@ -156,10 +165,10 @@ pub struct BandSearchConfig {
     pub min_low_hz: f64,
     /// Narrowest candidate band, Hz. Default 150.
     pub min_width_hz: f64,
-    /// Least number of independent envelope samples (band width × the time the shaft takes
-    /// to cross one angle band at its median speed) a candidate must give each angle band, so
-    /// that the band maxima follow the extreme-value law the peak threshold assumes (see the
-    /// module docs). Default 20.
+    /// Least number of independent envelope values (band width × the time the shaft takes to
+    /// cross one angle band at its median speed) a candidate must give each angle band, so
+    /// that neighbouring angle bands are roughly independent tests (see the module docs; the
+    /// threshold itself allows for any number). Default 2.
     pub min_independent_samples: f64,
     /// Deepest kurtogram level (bands of f_s/2^(levels+1)), 1–10. Default 7.
     pub levels: usize,
@@ -176,7 +185,7 @@ impl Default for BandSearchConfig {
         Self {
             min_low_hz: 500.0,
             min_width_hz: 150.0,
-            min_independent_samples: 20.0,
+            min_independent_samples: 2.0,
             levels: 7,
             rescored: 5,
             angle_screen: true,
@@ -656,25 +665,31 @@ fn analyse_amplitude(
     let n = shaft.direction.len();
     let guard = end_guard_samples(band_hz[0], sample_rate_hz, n);
     let direction = guarded_direction(shaft, guard);
-    let hist = match chunk_lens.iter().find(|(g, _)| *g == guard) {
-        Some((_, chunk_len)) => histogram::build_with_chunk_len(
+    let chunk_len = match chunk_lens.iter().find(|(g, _)| *g == guard) {
+        Some((_, chunk_len)) => chunk_len.clone()?,
+        None => histogram::chunk_len(
             &shaft.angle_deg,
-            amp,
             &direction,
             &shaft.passes,
             stages.histogram,
-            chunk_len.clone()?,
-        ),
-        None => histogram::build(
-            &shaft.angle_deg,
-            amp,
-            &direction,
-            &shaft.passes,
-            stages.histogram,
-        ),
-    }?;
+        )?,
+    };
+    let hist = histogram::build_with_chunk_len(
+        &shaft.angle_deg,
+        amp,
+        &direction,
+        &shaft.passes,
+        stages.histogram,
+        chunk_len,
+    )?;
     let mut cfg = *stages.peaks;
     cfg.false_alarm_probability = false_alarm_probability;
+    cfg.independent_per_term = crate::diagnose::pass_peak_independence_of(
+        stages.amplitude,
+        chunk_len,
+        band_hz,
+        sample_rate_hz,
+    );
     Ok(peaks::find(&hist, &cfg))
 }
 
@@ -1234,8 +1249,9 @@ mod tests {
     }
 
     /// Regression (dev evaluation, seeds 1027, 1099, 1113, 1122): healthy one-way recordings
-    /// at 6–50 RPM chose 150–200 Hz bands and reported groups. With the width floor they stay
-    /// healthy, and the chosen band gives each 1° band enough independent samples.
+    /// at 6–50 RPM chose 150–200 Hz bands and reported groups under the Gumbel thresholds.
+    /// With the max-of-n thresholds they stay healthy, and the chosen band gives each 1° band
+    /// at least the floor of independent values.
     #[test]
     fn fast_healthy_shafts_do_not_get_false_alarms_from_narrow_bands() {
         use crate::diagnose::{diagnose, BandSource, DiagnoseConfig};
@@ -1260,9 +1276,9 @@ mod tests {
             assert_eq!(d.band_source, BandSource::Auto);
             assert_eq!(d.verdict, Verdict::None, "{rpm} RPM: band {:?}", d.band_hz);
             let sel = d.band_selection.unwrap();
-            // 20 samples × ω / 1°, ω the median speed (within the ±20 % modulation).
+            // 2 values × ω / 1°, ω the median speed (within the ±20 % modulation).
             assert!(
-                sel.min_width_hz >= 20.0 * rpm * 6.0 * 0.75,
+                sel.min_width_hz >= 2.0 * rpm * 6.0 * 0.75,
                 "{}",
                 sel.min_width_hz
             );
@@ -1282,6 +1298,7 @@ mod tests {
             z: vec![1.0, 3.0, 2.0],
             peaks: vec![],
             groups: vec![],
+            independent_per_term: f64::INFINITY,
         };
         assert!((evidence(&p) - 0.75).abs() < 1e-12);
         let g = |z: f64| crate::peaks::PeakGroup {

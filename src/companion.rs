@@ -13,7 +13,7 @@
 //! own neighbourhood (the merge distance). With `n` the number of distinct bands searched, a
 //! band is a companion when its z-score exceeds `max(Φ⁻¹(1 − α/n) + margin, G_T(α/n))`, with
 //! `G_T` the extreme-value bound of a pass-peak band of `T` terms
-//! ([`crate::peaks::gumbel_mean_z_quantile`]) — the same law and margin as the histogram-wide
+//! ([`crate::peaks::pass_peak_thresholds`]) — the same law and margin as the histogram-wide
 //! test, at the level of the smaller family — and is the largest band within ±2 bands. It must
 //! also rise [`crate::peaks::PeakConfig::min_prominence`]-like above the floor: at least
 //! [`CompanionConfig::min_rise`] of the largest band over its baseline.
@@ -32,7 +32,7 @@ use serde::Serialize;
 use crate::bearing::FaultKind;
 use crate::histogram::{AngleHistogram, BandStatistic};
 use crate::matching::Hypotheses;
-use crate::peaks::{gumbel_mean_z_quantile, normal_quantile, PeakAnalysis};
+use crate::peaks::{normal_quantile, pass_peak_terms, pass_peak_thresholds, PeakAnalysis};
 
 /// When to search for companions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -137,16 +137,30 @@ pub fn search(
         BandStatistic::PassPeak => p.baseline[k].max(0.0).sqrt(),
         _ => p.baseline[k],
     };
+    // The pass-peak thresholds in the z units of the histogram's own test, whose scale
+    // is shared by every tested band (`peaks::pass_peak_thresholds`).
+    let pass_peak: Vec<f64> = if h.statistic == BandStatistic::PassPeak {
+        let tested: Vec<usize> = (0..h.len())
+            .filter(|&k| p.tested.get(k) == Some(&true))
+            .collect();
+        let terms: Vec<u32> = tested.iter().map(|&k| pass_peak_terms(h, k)).collect();
+        let z = pass_peak_thresholds(&terms, p.independent_per_term, p_band);
+        let mut by_band = vec![f64::NAN; h.len()];
+        for (&k, z) in tested.iter().zip(z) {
+            by_band[k] = z;
+        }
+        by_band
+    } else {
+        Vec::new()
+    };
     let mut out: Vec<Companion> = Vec::new();
     for (band, pred) in predicted.iter().enumerate() {
         let Some((fault, multiple)) = *pred else {
             continue;
         };
-        let thr = if h.statistic == BandStatistic::PassPeak {
-            let t = h.terms[band].round().max(1.0) as u32;
-            gaussian.max(gumbel_mean_z_quantile(t, p_band))
-        } else {
-            gaussian
+        let thr = match pass_peak.get(band) {
+            Some(&z) => gaussian.max(z),
+            None => gaussian,
         };
         let z = p.z[band];
         if z <= thr || h.normalised[band] - baseline_amplitude(band) < cfg.min_rise {

@@ -23,9 +23,35 @@
 //! ([`AngleHistogram::terms`]; `T = 1` on one-way rotation, where every band is passed once).
 //! For it the threshold of band `k` is the `1 − α/n` quantile of the mean of `T_k` standard
 //! Gumbel variables, expressed in the same median/MAD units as the z-scores
-//! ([`gumbel_mean_z_quantile`], computed by repeated convolution on a grid). The maximum of
-//! an envelope has a slightly lighter tail than a Gumbel variable, so this is conservative.
-//! The larger of the two thresholds is used.
+//! ([`gumbel_mean_z_quantile`], computed by repeated convolution on a grid). The larger of
+//! the two thresholds is used.
+//!
+//! The z-scores of all bands share one baseline and one scale, whatever their number of
+//! terms, so a band's threshold is its law's `1 − α/n` quantile expressed against the median
+//! and the MAD of the *mixture* of the tested bands' laws, weighted by how many bands have
+//! each number of terms ([`pass_peak_thresholds`]), not against its own law's. The
+//! difference matters where the law is skewed: on a one-way record at ±50 % speed, where 8 %
+//! of the bands hold two terms and the rest one, a band of two terms measured in its own
+//! law's units had thresholds about one z lower than in the shared units, and pure noise
+//! gave a group on 3 of 20 records at α = 0.01 (1 of 20 in the shared units).
+//!
+//! The Gumbel law is the limit of the maximum of many independent exponentials. A term's
+//! samples are not independent: the envelope of a band `B` wide changes over about `1/B`
+//! seconds, so a chunk of `M` samples at `f_s` holds about `k = M·B/f_s` independent values,
+//! and where `k` is small (a narrow band on a fast shaft, which crosses a 1° band in a few
+//! milliseconds) the maximum of so few values has a much heavier tail in median/MAD units
+//! than the Gumbel law: at tail probability 10⁻⁴ the z quantile is 11.9 for one value, 9.5
+//! at k = 1, 8.6 at k = 2, against 7.8 for the Gumbel law, and a threshold set by the Gumbel
+//! law gives false alarms there. So the threshold uses the law of the maximum of `n`
+//! independent standard exponentials ([`max_exp_mean_z_quantile`]) with
+//! `n = 1 + 1.2·k` ([`independent_per_term`], [`PeakConfig::independent_per_term`]). The
+//! factor was measured on this pipeline (Butterworth order 4 zero-phase band-pass, FFT
+//! Hilbert envelope; Gaussian noise at 50 kHz, bands of 2 and 8 kHz, 16 M samples): the `n`
+//! whose median/MAD ratio matches that of the chunk maxima is 1.1 at k = 0.1, 2.0–2.2 at
+//! k = 1, 3.2–3.3 at k = 2, 6.5–6.8 at k = 5, 10.3–10.7 at k = 8 and 25.6 at k = 20, and the
+//! law with that `n` matches the measured 10⁻⁴ and 10⁻³ quantiles within their scatter
+//! (about 0.3 z) for k ≤ 3; for larger `k` the measured tail is at or a little below the
+//! law's, so the threshold errs on the safe side. The Gumbel limit is used from n = 512 on.
 //!
 //! Besides being significant, a peak must rise [`PeakConfig::min_prominence`] above its local
 //! baseline, in units of the largest band. On a nearly noise-free recording (a simulation)
@@ -148,6 +174,11 @@ pub struct PeakConfig {
     /// Cross-pass consistency, applied by [`require_consistency`] (see
     /// [`crate::consistency`]). Default [`ConsistencyConfig::default`].
     pub pass_consistency: ConsistencyConfig,
+    /// Pass-peak statistic: how many independent squared-envelope values one term (a chunk
+    /// maximum) is the maximum of, `n` of the max-of-n law the band thresholds use (see the
+    /// module docs). `f64::INFINITY` (the default) is the Gumbel limit; the diagnosis sets
+    /// it from the chunk length and the band ([`independent_per_term`]).
+    pub independent_per_term: f64,
 }
 
 impl Default for PeakConfig {
@@ -165,6 +196,7 @@ impl Default for PeakConfig {
             strongest_pass_out_z: 2.0,
             strongest_pass_out_ratio: 0.4,
             pass_consistency: ConsistencyConfig::default(),
+            independent_per_term: f64::INFINITY,
         }
     }
 }
@@ -245,6 +277,8 @@ pub struct PeakAnalysis {
     pub peaks: Vec<Peak>,
     /// Groups, by angle.
     pub groups: Vec<PeakGroup>,
+    /// [`PeakConfig::independent_per_term`] of the thresholds (pass-peak statistic).
+    pub independent_per_term: f64,
 }
 
 impl PeakAnalysis {
@@ -293,128 +327,471 @@ pub fn normal_quantile(p: f64) -> f64 {
 /// The `1 − p` quantile of the mean of `t` independent standard Gumbel variables, in units
 /// of its robust z-score: (quantile − median) / (1.4826 × median absolute deviation).
 ///
-/// Computed on a grid of step 0.02: the probability mass of one Gumbel variable is convolved
-/// `t` times. Beyond `t = 12` (where the cost, growing as t², passes a few milliseconds) the
-/// Cornish–Fisher expansion with the mean's skewness 1.1395/√t and excess kurtosis 2.4/t is
-/// used instead.
-///
-/// The convolutions for one `p` give every `t` up to 12 on the way, so the values for all of
-/// them are computed in one sweep and kept (for the last 32 values of `p`):
-/// a histogram whose bands hold many different small numbers of terms (a shaft reversing at
-/// nearly every sample) then costs one sweep per `p`, not one per band and call.
+/// The law of the mean is computed on a grid of step 0.02: the probability
+/// mass of one Gumbel variable convolved `t` times (by FFT). Beyond `t = 12` the body is
+/// taken as normal and the tail quantile from the Cornish–Fisher expansion with the mean's
+/// skewness 1.1395/√t and excess kurtosis 2.4/t.
 pub fn gumbel_mean_z_quantile(t: u32, p: f64) -> f64 {
-    if t > GUMBEL_GRID_MAX_TERMS {
-        let z = normal_quantile(1.0 - p);
-        let (g1, g2) = (1.1395 / f64::from(t).sqrt(), 2.4 / f64::from(t));
-        return z + (z * z - 1.0) * g1 / 6.0 + (z.powi(3) - 3.0 * z) * g2 / 24.0
-            - (2.0 * z.powi(3) - 5.0 * z) * g1 * g1 / 36.0;
-    }
-    let t = t.max(1) as usize;
-    let key = p.to_bits();
-    let mut tables = GUMBEL_TABLES
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner);
-    if let Some((_, table)) = tables.iter().find(|(k, _)| *k == key) {
-        return table[t - 1];
-    }
-    let table = gumbel_mean_z_table(p);
-    if tables.len() >= GUMBEL_TABLES_KEPT {
-        tables.remove(0);
-    }
-    tables.push((key, table));
-    table[t - 1]
+    max_exp_mean_z_quantile(t, f64::INFINITY, p)
 }
 
-/// Largest number of terms whose quantile is computed on the grid.
-const GUMBEL_GRID_MAX_TERMS: u32 = 12;
-/// Tables of [`gumbel_mean_z_quantile`] kept, one per tail probability.
-const GUMBEL_TABLES_KEPT: usize = 32;
-type GumbelTable = [f64; GUMBEL_GRID_MAX_TERMS as usize];
-static GUMBEL_TABLES: std::sync::Mutex<Vec<(u64, GumbelTable)>> = std::sync::Mutex::new(Vec::new());
+/// The `1 − p` quantile of the mean of `t` independent maxima of `n` standard exponential
+/// variables, in units of its robust z-score, as [`gumbel_mean_z_quantile`] (which is the
+/// limit `n → ∞`, used from `n` = 512 on, where the two differ by less than 0.05).
+///
+/// The maximum of `n` standard exponentials has the distribution function
+/// `F(x) = (1 − e^{−x})^n` (any real `n ≥ 1`; smaller `n` is taken as 1). It is tabulated at
+/// `n = 2^{j/4}` and interpolated linearly in `ln n` between (the quantile moves by about one
+/// z unit per doubling of `n` where `n` is small, so the interpolation error is a few
+/// hundredths). Beyond 12 terms the Cornish–Fisher expansion uses the law's exact cumulants:
+/// the maximum of `n` exponentials is the sum of independent exponentials of means 1/j,
+/// j = 1…n (Rényi's representation), so κ_r = (r − 1)! Σ_j j^{−r}, extended to real `n` as
+/// Σ_{j ≥ 1} (j^{−r} − (j + n)^{−r}).
+pub fn max_exp_mean_z_quantile(t: u32, n: f64, p: f64) -> f64 {
+    by_node(n, |laws| {
+        let law = laws.of(t);
+        let (med, mad) = law.median_mad();
+        (law.upper_quantile(p) - med) / (1.4826 * mad)
+    })
+}
 
-/// [`gumbel_mean_z_quantile`] on the grid for `t = 1..=12`, from one sequence of convolutions.
-fn gumbel_mean_z_table(p: f64) -> GumbelTable {
-    let h = 0.02;
-    let lo = -4.0;
-    let hi = 4.0 + (1.0 / p.max(1e-300)).ln().min(700.0);
-    let m = ((hi - lo) / h).ceil() as usize;
-    let cdf = |x: f64| (-(-x).exp()).exp();
-    let one: Vec<f64> = (0..m)
-        .map(|i| cdf(lo + (i as f64 + 1.0) * h) - cdf(lo + i as f64 * h))
-        .collect();
-    let mut table = [0.0; GUMBEL_GRID_MAX_TERMS as usize];
-    // Sum of t variables: support starts at t·lo, cell i covers [t·lo + i·h, … + h).
-    let mut sum = one.clone();
-    for (ti, entry) in table.iter_mut().enumerate() {
-        if ti > 0 {
-            let mut next = vec![0.0; sum.len() + m - 1];
-            for (i, &a) in sum.iter().enumerate() {
-                if a < 1e-300 {
-                    continue;
+/// The band thresholds of a pass-peak histogram: for each of `terms` (a tested band's
+/// number of terms), the `1 − p` quantile of its band value under noise, in the z units
+/// [`find`] gives it (see the module docs). Those units are shared by all bands: the
+/// baseline is the median of bands of every term count and the scale is the MAD of
+/// `(value − baseline)·√terms` over all of them, so each band's quantile is expressed
+/// against the median and MAD of the mixture of the tested bands' laws, not of its own law
+/// (which, for a band of two terms among bands of one, sets a threshold about one z unit
+/// too low: 12.2 against 13.2 at n = 4 and p = 3.7·10⁻⁸, 11.3 against 12.0 for the Gumbel
+/// law).
+pub fn pass_peak_thresholds(terms: &[u32], n: f64, p: f64) -> Vec<f64> {
+    let mut counts: Vec<(u32, usize)> = Vec::new();
+    for &t in terms {
+        let t = t.max(1);
+        match counts.iter_mut().find(|(tt, _)| *tt == t) {
+            Some(c) => c.1 += 1,
+            None => counts.push((t, 1)),
+        }
+    }
+    let z_of: Vec<(u32, f64)> = by_node_vec(n, &counts, p);
+    terms
+        .iter()
+        .map(|&t| {
+            let t = t.max(1);
+            z_of.iter()
+                .find(|(tt, _)| *tt == t)
+                .map_or(f64::NAN, |x| x.1)
+        })
+        .collect()
+}
+
+/// [`pass_peak_thresholds`] per distinct term count, interpolated between `n`'s nodes.
+fn by_node_vec(n: f64, counts: &[(u32, usize)], p: f64) -> Vec<(u32, f64)> {
+    let at = |laws: &MeanLaws| -> Vec<f64> {
+        let total: f64 = counts.iter().map(|c| c.1 as f64).sum();
+        let mix: Vec<(std::sync::Arc<MeanLaw>, f64, f64)> = counts
+            .iter()
+            .map(|&(t, c)| (laws.of(t), c as f64 / total, f64::from(t).sqrt()))
+            .collect();
+        let cdf = |x: f64| -> f64 { mix.iter().map(|(l, w, _)| w * l.cdf(x)).sum() };
+        let (mut a, mut b) = (laws.support[0], laws.support[1]);
+        for _ in 0..100 {
+            let m = 0.5 * (a + b);
+            if cdf(m) < 0.5 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        let med = 0.5 * (a + b);
+        // MAD of u = (v − med)·√t over the mixture.
+        let within = |d: f64| -> f64 {
+            mix.iter()
+                .map(|(l, w, r)| w * (l.cdf(med + d / r) - l.cdf(med - d / r)))
+                .sum()
+        };
+        let (mut a, mut b) = (0.0, laws.support[1] - laws.support[0]);
+        for _ in 0..100 {
+            let m = 0.5 * (a + b);
+            if within(m) < 0.5 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        let mad = 0.5 * (a + b);
+        mix.iter()
+            .map(|(l, _, r)| (l.upper_quantile(p) - med) * r / (1.4826 * mad))
+            .collect()
+    };
+    let z = by_node(n, |laws| at(laws));
+    counts.iter().map(|c| c.0).zip(z).collect()
+}
+
+/// `f` of the laws at the nodes around `n`, interpolated linearly in ln n (∞, NaN and
+/// n ≥ 512: the Gumbel laws).
+fn by_node<R: Interpolate>(n: f64, f: impl Fn(&MeanLaws) -> R) -> R {
+    if n.is_nan() || n >= GUMBEL_MIN_INDEPENDENT {
+        return f(&mean_laws(f64::INFINITY));
+    }
+    let x = n.max(1.0).log2() * NODES_PER_OCTAVE;
+    let j = x.floor();
+    let node = |j: f64| {
+        let v = (j / NODES_PER_OCTAVE).exp2();
+        if v >= GUMBEL_MIN_INDEPENDENT {
+            f64::INFINITY
+        } else {
+            v
+        }
+    };
+    let a = f(&mean_laws(node(j)));
+    let frac = x - j;
+    if frac <= 0.0 {
+        return a;
+    }
+    let b = f(&mean_laws(node(j + 1.0)));
+    a.towards(&b, frac)
+}
+
+/// Linear interpolation of thresholds.
+trait Interpolate {
+    fn towards(self, other: &Self, frac: f64) -> Self;
+}
+impl Interpolate for f64 {
+    fn towards(self, other: &Self, frac: f64) -> Self {
+        self + frac * (other - self)
+    }
+}
+impl Interpolate for Vec<f64> {
+    fn towards(self, other: &Self, frac: f64) -> Self {
+        self.iter()
+            .zip(other)
+            .map(|(a, b)| a + frac * (b - a))
+            .collect()
+    }
+}
+
+/// `n` of the max-of-n law ([`max_exp_mean_z_quantile`]) for pass-peak terms that are
+/// maxima over `chunk_len` samples of the envelope of a band `bandwidth_hz` wide, sampled at
+/// `sample_rate_hz`: `1 + 1.2 · chunk_len · bandwidth_hz / sample_rate_hz` (measured; see the
+/// module docs). ∞ (the Gumbel limit) for inputs that are not finite and positive.
+pub fn independent_per_term(chunk_len: f64, bandwidth_hz: f64, sample_rate_hz: f64) -> f64 {
+    let k = chunk_len * bandwidth_hz / sample_rate_hz;
+    if chunk_len > 0.0 && bandwidth_hz > 0.0 && k.is_finite() {
+        1.0 + INDEPENDENT_PER_SAMPLE_BANDWIDTH * k
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Independent envelope maxima per unit of `M·B/f_s` (see [`independent_per_term`]).
+const INDEPENDENT_PER_SAMPLE_BANDWIDTH: f64 = 1.2;
+
+/// The number of pass-peak terms of band `k`, as the thresholds take it (at least 1).
+pub(crate) fn pass_peak_terms(h: &AngleHistogram, k: usize) -> u32 {
+    h.terms[k].round().max(1.0) as u32
+}
+
+/// Maxima of at least this many independent exponentials are taken as Gumbel variables.
+const GUMBEL_MIN_INDEPENDENT: f64 = 512.0;
+/// Nodes per doubling of `n` at which [`max_exp_mean_z_quantile`] tabulates its law.
+const NODES_PER_OCTAVE: f64 = 4.0;
+/// Largest number of terms whose law is computed on the grid.
+const GRID_MAX_TERMS: u32 = 12;
+/// Grid step of one variable, in units of the exponential's mean.
+const GRID_STEP: f64 = 0.02;
+/// The grid reaches this far past `ln n` (survival e^{−50}): every tail probability used.
+const GRID_TAIL: f64 = 50.0;
+/// Laws kept, one per node of `n`.
+const LAWS_KEPT: usize = 64;
+
+/// The laws of the mean of `t = 1..=12` independent copies of one variable (the maximum of
+/// `n` standard exponentials, or a standard Gumbel variable for `n` = ∞) on a grid, and the
+/// moments for more terms.
+struct MeanLaws {
+    grid: Vec<std::sync::Arc<MeanLaw>>,
+    /// Mean, variance, skewness and excess kurtosis of one variable.
+    moments: [f64; 4],
+    /// Where one variable lives (its grid), for bisections.
+    support: [f64; 2],
+}
+
+impl MeanLaws {
+    /// The law of the mean of `t` variables.
+    fn of(&self, t: u32) -> std::sync::Arc<MeanLaw> {
+        let t = t.max(1);
+        if t <= GRID_MAX_TERMS {
+            return self.grid[t as usize - 1].clone();
+        }
+        let [mean, var, skew, kurt] = self.moments;
+        let tf = f64::from(t);
+        std::sync::Arc::new(MeanLaw::Normal {
+            mean,
+            sd: (var / tf).sqrt(),
+            skew: skew / tf.sqrt(),
+            kurt: kurt / tf,
+        })
+    }
+}
+
+/// The law of a mean of `t` variables: on a grid (cumulative and survival masses at cell
+/// edges) or, beyond 12 terms, a normal body with a Cornish–Fisher tail.
+enum MeanLaw {
+    Grid {
+        /// Value of the mean at the left edge of cell 0, and the cell width (of the mean).
+        lo: f64,
+        step: f64,
+        /// `cum[i]`: mass of cells `0..=i`; `sf[i]`: mass of cells `i+1..`.
+        cum: Vec<f64>,
+        sf: Vec<f64>,
+    },
+    Normal {
+        mean: f64,
+        sd: f64,
+        skew: f64,
+        kurt: f64,
+    },
+}
+
+impl MeanLaw {
+    fn cdf(&self, x: f64) -> f64 {
+        match self {
+            MeanLaw::Grid { lo, step, cum, .. } => {
+                let f = (x - lo) / step - 1.0;
+                if f < -1.0 {
+                    return 0.0;
                 }
-                for (j, &b) in one.iter().enumerate() {
-                    next[i + j] += a * b;
+                if f < 0.0 {
+                    return (f + 1.0) * cum[0];
+                }
+                let i = f.floor() as usize;
+                if i + 1 >= cum.len() {
+                    return 1.0;
+                }
+                cum[i] + (f - i as f64) * (cum[i + 1] - cum[i])
+            }
+            MeanLaw::Normal { mean, sd, .. } => {
+                0.5 * libm::erfc(-(x - mean) / (sd * std::f64::consts::SQRT_2))
+            }
+        }
+    }
+
+    /// The value exceeded with probability `p`.
+    fn upper_quantile(&self, p: f64) -> f64 {
+        match self {
+            MeanLaw::Grid { lo, step, sf, .. } => {
+                // sf decreases; the first cell edge whose survival is at most p.
+                let i = sf.partition_point(|&s| s > p).min(sf.len() - 1);
+                let edge = |k: usize| lo + (k as f64 + 1.0) * step;
+                let (s0, v0) = if i == 0 {
+                    (1.0, *lo)
+                } else {
+                    (sf[i - 1], edge(i - 1))
+                };
+                let (s1, v1) = (sf[i], edge(i));
+                if s0 > s1 {
+                    v0 + (s0 - p) / (s0 - s1) * (v1 - v0)
+                } else {
+                    v1
                 }
             }
-            sum = next;
+            MeanLaw::Normal {
+                mean,
+                sd,
+                skew,
+                kurt,
+            } => {
+                let z = normal_quantile(1.0 - p);
+                let (g1, g2) = (*skew, *kurt);
+                let w = z + (z * z - 1.0) * g1 / 6.0 + (z.powi(3) - 3.0 * z) * g2 / 24.0
+                    - (2.0 * z.powi(3) - 5.0 * z) * g1 * g1 / 36.0;
+                mean + sd * w
+            }
         }
-        *entry = z_quantile_of_sum(&sum, ti + 1, lo, h, p);
     }
-    table
+
+    /// Median and median absolute deviation.
+    fn median_mad(&self) -> (f64, f64) {
+        match self {
+            MeanLaw::Normal { mean, sd, .. } => (*mean, 0.674_489_750_196_081_7 * sd),
+            MeanLaw::Grid { lo, step, cum, .. } => {
+                let hi = lo + (cum.len() as f64 + 1.0) * step;
+                let (mut a, mut b) = (*lo, hi);
+                for _ in 0..100 {
+                    let m = 0.5 * (a + b);
+                    if self.cdf(m) < 0.5 {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                let med = 0.5 * (a + b);
+                let (mut a, mut b) = (0.0, hi - lo);
+                for _ in 0..100 {
+                    let m = 0.5 * (a + b);
+                    if self.cdf(med + m) - self.cdf(med - m) < 0.5 {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                (med, 0.5 * (a + b))
+            }
+        }
+    }
 }
 
-/// The robust-z `1 − p` quantile of the mean of `t` variables whose sum has the cell masses
-/// `sum` (cell i covers [t·lo + i·h, … + h)).
-fn z_quantile_of_sum(sum: &[f64], t: usize, lo: f64, h: f64, p: f64) -> f64 {
-    let total: f64 = sum.iter().sum();
-    let mut acc = 0.0;
-    let cum: Vec<f64> = sum
-        .iter()
-        .map(|&x| {
-            acc += x / total;
-            acc
-        })
-        .collect();
-    // Values of the mean at cell edges.
-    let value = |i: usize| (t as f64 * lo + (i as f64 + 1.0) * h) / t as f64;
-    let quantile = |q: f64| -> f64 {
-        let i = cum.partition_point(|&c| c < q).min(cum.len() - 1);
-        let (c0, v0) = if i == 0 {
-            (0.0, value(0) - h / t as f64)
-        } else {
-            (cum[i - 1], value(i - 1))
-        };
-        let (c1, v1) = (cum[i], value(i));
-        if c1 > c0 {
-            v0 + (q - c0) / (c1 - c0) * (v1 - v0)
-        } else {
-            v1
-        }
-    };
-    let median = quantile(0.5);
-    // MAD: the m with P(|X − median| ≤ m) = ½, by bisection.
-    let cdf_at = |x: f64| -> f64 {
-        let f = (x * t as f64 - t as f64 * lo) / h - 1.0;
-        if f < 0.0 {
-            return 0.0;
-        }
-        let i = f.floor() as usize;
-        if i + 1 >= cum.len() {
-            return 1.0;
-        }
-        cum[i] + (f - i as f64) * (cum[i + 1] - cum[i])
-    };
-    let (mut a, mut b) = (0.0, 20.0);
-    for _ in 0..100 {
-        let mid = 0.5 * (a + b);
-        if cdf_at(median + mid) - cdf_at(median - mid) < 0.5 {
-            a = mid;
-        } else {
-            b = mid;
+type LawCache = Vec<(u64, std::sync::Arc<MeanLaws>)>;
+static LAWS: std::sync::Mutex<LawCache> = std::sync::Mutex::new(Vec::new());
+
+/// The laws at node `n` (∞: Gumbel), from the cache or computed.
+fn mean_laws(n: f64) -> std::sync::Arc<MeanLaws> {
+    let key = n.to_bits();
+    {
+        let cache = LAWS
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((_, l)) = cache.iter().find(|(k, _)| *k == key) {
+            return l.clone();
         }
     }
-    let mad = 0.5 * (a + b);
-    (quantile(1.0 - p) - median) / (1.4826 * mad)
+    let laws = std::sync::Arc::new(compute_laws(n));
+    let mut cache = LAWS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if cache.len() >= LAWS_KEPT {
+        cache.remove(0);
+    }
+    cache.push((key, laws.clone()));
+    laws
+}
+
+/// [`MeanLaws`] of the maximum of `n` standard exponentials (∞: the standard Gumbel law):
+/// one variable's cell masses from its survival function, and the law of the sum of `t` of
+/// them as the inverse FFT of the `t`-th power of their transform (`realfft`), zero-padded
+/// so that the sums do not wrap.
+fn compute_laws(n: f64) -> MeanLaws {
+    let h = GRID_STEP;
+    let (lo, hi) = if n.is_finite() {
+        (0.0, n.ln() + GRID_TAIL)
+    } else {
+        (-4.0, GRID_TAIL)
+    };
+    let m = ((hi - lo) / h).ceil() as usize;
+    let survival = |x: f64| -> f64 {
+        if n.is_finite() {
+            if x <= 0.0 {
+                1.0
+            } else {
+                -(n * (-(-x).exp()).ln_1p()).exp_m1()
+            }
+        } else {
+            -(-(-x).exp()).exp_m1()
+        }
+    };
+    let one: Vec<f64> = (0..m)
+        .map(|i| survival(lo + i as f64 * h) - survival(lo + (i as f64 + 1.0) * h))
+        .collect();
+    let len = (GRID_MAX_TERMS as usize * m).next_power_of_two();
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let fwd = planner.plan_fft_forward(len);
+    let inv = planner.plan_fft_inverse(len);
+    let mut buf = vec![0.0; len];
+    buf[..m].copy_from_slice(&one);
+    let mut spec = fwd.make_output_vec();
+    fwd.process(&mut buf, &mut spec)
+        .expect("buffers sized by the plan");
+    let mut power = spec.clone();
+    let mut grid = Vec::with_capacity(GRID_MAX_TERMS as usize);
+    for t in 1..=GRID_MAX_TERMS as usize {
+        let masses: Vec<f64> = if t == 1 {
+            one.clone()
+        } else {
+            for (p, s) in power.iter_mut().zip(&spec) {
+                *p *= s;
+            }
+            let mut sp = power.clone();
+            let mut out = vec![0.0; len];
+            inv.process(&mut sp, &mut out)
+                .expect("buffers sized by the plan");
+            // The sum of t cells spans t·m − t + 1 cells; FFT round-off leaves tiny
+            // negative values, which are no mass.
+            out.truncate(t * (m - 1) + 1);
+            out.iter().map(|&v| (v / len as f64).max(0.0)).collect()
+        };
+        let total: f64 = masses.iter().sum();
+        let mut acc = 0.0;
+        let cum: Vec<f64> = masses
+            .iter()
+            .map(|&x| {
+                acc += x / total;
+                acc
+            })
+            .collect();
+        let mut acc = 0.0;
+        let mut sf: Vec<f64> = masses
+            .iter()
+            .rev()
+            .map(|&x| {
+                let before = acc;
+                acc += x / total;
+                before
+            })
+            .collect();
+        sf.reverse();
+        let tf = t as f64;
+        grid.push(std::sync::Arc::new(MeanLaw::Grid {
+            lo,
+            step: h / tf,
+            cum,
+            sf,
+        }));
+    }
+    MeanLaws {
+        grid,
+        moments: max_exp_moments(n),
+        support: [lo, hi],
+    }
+}
+
+/// Mean, variance, skewness and excess kurtosis of the maximum of `n` standard exponentials
+/// (∞: the standard Gumbel law, mean γ, variance π²/6, 1.1395 and 2.4), from its cumulants
+/// κ₁ = Σ 1/j, κ₂ = Σ 1/j², κ₃ = 2 Σ 1/j³, κ₄ = 6 Σ 1/j⁴ (see [`max_exp_mean_z_quantile`]).
+fn max_exp_moments(n: f64) -> [f64; 4] {
+    if !n.is_finite() {
+        return [
+            0.577_215_664_901_532_9,
+            std::f64::consts::PI.powi(2) / 6.0,
+            1.1395,
+            2.4,
+        ];
+    }
+    // Σ_{j ≥ 1} (j^{−r} − (j + n)^{−r}): 4096 terms, then the integral of the rest.
+    let h = |r: i32| -> f64 {
+        const TERMS: usize = 4096;
+        let direct: f64 = (1..=TERMS)
+            .map(|j| {
+                let j = j as f64;
+                j.powi(-r) - (j + n).powi(-r)
+            })
+            .sum();
+        let a = TERMS as f64 + 0.5;
+        let rest = if r == 1 {
+            ((a + n) / a).ln()
+        } else {
+            (a.powi(1 - r) - (a + n).powi(1 - r)) / f64::from(r - 1)
+        };
+        direct + rest
+    };
+    let (k1, k2, k3, k4) = (h(1), h(2), 2.0 * h(3), 6.0 * h(4));
+    [k1, k2, k3 / k2.powf(1.5), k4 / (k2 * k2)]
+}
+
+/// Skewness and excess kurtosis of the maximum of `n` standard exponentials.
+#[cfg(test)]
+fn max_exp_shape(n: f64) -> (f64, f64) {
+    let [_, _, s, k] = max_exp_moments(n);
+    (s, k)
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -615,17 +992,9 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     let gaussian = normal_quantile(1.0 - p_band) + cfg.z_margin;
     let mut band_threshold = vec![gaussian; n];
     if h.statistic == BandStatistic::PassPeak {
-        let mut cache: Vec<(u32, f64)> = Vec::new();
-        for &k in &tested {
-            let t = h.terms[k].round().max(1.0) as u32;
-            let zt = match cache.iter().find(|(tt, _)| *tt == t) {
-                Some(&(_, z)) => z,
-                None => {
-                    let z = gumbel_mean_z_quantile(t, p_band);
-                    cache.push((t, z));
-                    z
-                }
-            };
+        let terms: Vec<u32> = tested.iter().map(|&k| pass_peak_terms(h, k)).collect();
+        let z = pass_peak_thresholds(&terms, cfg.independent_per_term, p_band);
+        for (&k, zt) in tested.iter().zip(z) {
             band_threshold[k] = gaussian.max(zt);
         }
     }
@@ -754,6 +1123,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
         z,
         peaks,
         groups,
+        independent_per_term: cfg.independent_per_term,
     }
 }
 
@@ -960,6 +1330,204 @@ mod tests {
         assert!(normal_quantile(0.5).abs() < 1e-9);
         assert!((normal_quantile(0.8413447460685429) - 1.0).abs() < 1e-7);
         assert!((normal_quantile(1.0 - 1e-6) - 4.753424).abs() < 1e-5);
+    }
+
+    /// The robust-z `1 − p` quantile of the maximum of `n` standard exponentials, from its
+    /// closed-form distribution function (MAD by bisection): the reference for one term.
+    fn max_exp_z_exact(n: f64, p: f64) -> f64 {
+        let cdf = |x: f64| {
+            if x <= 0.0 {
+                0.0
+            } else {
+                (1.0 - (-x).exp()).powf(n)
+            }
+        };
+        let quantile = |q: f64| -(1.0 - q.powf(1.0 / n)).ln();
+        let med = quantile(0.5);
+        let (mut a, mut b) = (0.0, 50.0);
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if cdf(med + m) - cdf(med - m) < 0.5 {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        (quantile(1.0 - p) - med) / (1.4826 * 0.5 * (a + b))
+    }
+
+    #[test]
+    fn max_of_n_quantiles_match_the_closed_form_and_join_the_gumbel_law() {
+        for p in [1e-3, 1e-6] {
+            // At the table's nodes (2^(j/4)) and between them (interpolated in ln n).
+            for (n, tol) in [
+                (1.0, 0.03),
+                (2.0, 0.03),
+                (2f64.powf(0.25), 0.03),
+                (3.0, 0.06),
+                (40.0, 0.06),
+            ] {
+                let (got, want) = (max_exp_mean_z_quantile(1, n, p), max_exp_z_exact(n, p));
+                assert!((got - want).abs() < tol, "p {p} n {n}: {got} vs {want}");
+            }
+            // Fewer independent values, heavier tail; the Gumbel law is the limit.
+            let z: Vec<f64> = [1.0, 2.0, 8.0, 64.0, 500.0]
+                .iter()
+                .map(|&n| max_exp_mean_z_quantile(3, n, p))
+                .collect();
+            assert!(z.windows(2).all(|w| w[0] > w[1]), "{z:?}");
+            let g = gumbel_mean_z_quantile(3, p);
+            assert!((z[4] - g).abs() < 0.05, "{} vs {g}", z[4]);
+            assert_eq!(max_exp_mean_z_quantile(3, f64::INFINITY, p), g);
+            assert_eq!(max_exp_mean_z_quantile(3, f64::NAN, p), g);
+            // Below one value counts as one.
+            assert_eq!(
+                max_exp_mean_z_quantile(2, 0.3, p),
+                max_exp_mean_z_quantile(2, 1.0, p)
+            );
+        }
+    }
+
+    #[test]
+    fn max_of_n_means_match_a_simulation_and_the_expansion_joins_the_grid() {
+        // Means of 3 maxima of 2 exponentials, simulated: the 10⁻³ quantile in median/MAD units.
+        let mut rng = crate::testutil::uniform_lcg(11);
+        let mut exp = || -(1.0 - rng()).ln();
+        let mut v: Vec<f64> = (0..400_000)
+            .map(|_| (0..3).map(|_| exp().max(exp())).sum::<f64>() / 3.0)
+            .collect();
+        v.sort_by(f64::total_cmp);
+        let med = v[v.len() / 2];
+        let mut d: Vec<f64> = v.iter().map(|x| (x - med).abs()).collect();
+        d.sort_by(f64::total_cmp);
+        let mad = d[d.len() / 2];
+        let simulated = (v[(0.999 * v.len() as f64) as usize] - med) / (1.4826 * mad);
+        let grid = max_exp_mean_z_quantile(3, 2.0, 1e-3);
+        assert!((grid - simulated).abs() < 0.1, "{grid} vs {simulated}");
+        // The shape of the law: an exponential (n = 1) has skewness 2 and excess kurtosis 6.
+        let (s1, k1) = max_exp_shape(1.0);
+        assert!(
+            (s1 - 2.0).abs() < 1e-6 && (k1 - 6.0).abs() < 1e-5,
+            "{s1} {k1}"
+        );
+        let (sg, kg) = max_exp_shape(1e7);
+        assert!(
+            (sg - 1.1395).abs() < 1e-3 && (kg - 2.4).abs() < 1e-2,
+            "{sg} {kg}"
+        );
+        // Beyond 12 terms the expansion takes over without a jump.
+        for n in [1.0, 4.0, 100.0] {
+            let (a, b) = (
+                max_exp_mean_z_quantile(12, n, 1e-4),
+                max_exp_mean_z_quantile(13, n, 1e-4),
+            );
+            assert!((a - b).abs() < 0.3, "n {n}: {a} {b}");
+        }
+    }
+
+    #[test]
+    fn thresholds_of_mixed_term_counts_hold_their_tail_probability() {
+        // 200 000 bands, 90 % of one term and 10 % of two, each term the maximum of 3
+        // exponentials; z as `find` forms it (shared median, MAD of (v − median)·√t).
+        let (n, p) = (3.0, 1e-3);
+        let mut rng = crate::testutil::uniform_lcg(5);
+        let mut exp = || -(1.0 - rng()).ln();
+        let mut term = || exp().max(exp()).max(exp());
+        let bands: Vec<(u32, f64)> = (0..200_000)
+            .map(|i| {
+                let t = if i % 10 == 0 { 2 } else { 1 };
+                (t, (0..t).map(|_| term()).sum::<f64>() / f64::from(t))
+            })
+            .collect();
+        let med = median(&mut bands.iter().map(|b| b.1).collect::<Vec<_>>());
+        let u: Vec<f64> = bands
+            .iter()
+            .map(|&(t, v)| (v - med) * f64::from(t).sqrt())
+            .collect();
+        let mad = median(&mut u.iter().map(|x| x.abs()).collect::<Vec<_>>());
+        let terms: Vec<u32> = bands.iter().map(|b| b.0).collect();
+        let thr = pass_peak_thresholds(&terms, n, p);
+        let own = max_exp_mean_z_quantile(2, n, p);
+        let (mut mixed, mut by_own, mut twos) = (0, 0, 0);
+        for ((&(t, _), &ui), &th) in bands.iter().zip(&u).zip(&thr) {
+            if t == 2 {
+                twos += 1;
+                let z = ui / (1.4826 * mad);
+                mixed += usize::from(z > th);
+                by_own += usize::from(z > own);
+            }
+        }
+        // About p · 20 000 = 20 exceedances; the band's own units give about twice as many.
+        let expected = p * f64::from(twos);
+        assert!(
+            (mixed as f64) < 2.0 * expected && (mixed as f64) > 0.4 * expected,
+            "{mixed} of {twos}"
+        );
+        assert!(
+            by_own as f64 > 1.6 * expected,
+            "own units: {by_own} of {twos}, mixed {mixed}"
+        );
+    }
+
+    #[test]
+    fn independent_values_per_term_follow_the_band_and_chunk() {
+        // 1° crossed in 77 samples at 20 kHz by a 300 Hz band: k = 1.16.
+        let n = independent_per_term(77.0, 300.0, 20_000.0);
+        assert!((n - (1.0 + 1.2 * 77.0 * 300.0 / 20_000.0)).abs() < 1e-12);
+        assert_eq!(independent_per_term(0.0, 300.0, 20_000.0), f64::INFINITY);
+        assert_eq!(
+            independent_per_term(77.0, f64::NAN, 20_000.0),
+            f64::INFINITY
+        );
+        assert_eq!(independent_per_term(77.0, 300.0, 0.0), f64::INFINITY);
+    }
+
+    /// A healthy fast shaft seen through a narrow band: one pass at 258°/s over 800° at
+    /// 20 kHz, the envelope of Gaussian noise band-passed to 300 Hz (k = 1.2 independent values
+    /// per 1° band). Returns how many of `seeds` records show a significant group at a
+    /// family-wise false-alarm probability of 0.2, with the thresholds of `n`.
+    fn narrow_band_false_alarms(seeds: u64, n: f64) -> usize {
+        let fs = 20_000.0;
+        let filter = crate::filter::butterworth_bandpass(4, 4850.0, 5150.0, fs).unwrap();
+        let len = (800.0 / 258.0 * fs) as usize;
+        let angle: Vec<f64> = (0..len).map(|i| i as f64 * 258.0 / fs).collect();
+        let dir = vec![Direction::Forward; len];
+        let cfg = PeakConfig {
+            false_alarm_probability: 0.2,
+            independent_per_term: n,
+            ..PeakConfig::default()
+        };
+        (0..seeds)
+            .filter(|&seed| {
+                let mut rng = crate::testutil::uniform_lcg(seed + 100);
+                // Box–Muller.
+                let x: Vec<f64> = (0..len)
+                    .map(|_| {
+                        let (u, v) = (1.0 - rng(), rng());
+                        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+                    })
+                    .collect();
+                let y = filter.filtfilt(&x).unwrap();
+                let env =
+                    crate::amplitude::amplitude(&y, crate::amplitude::AmplitudeKind::Envelope);
+                let h = build(&angle, &env, &dir, &[], &HistogramConfig::default()).unwrap();
+                !find(&h, &cfg).groups.is_empty()
+            })
+            .count()
+    }
+
+    #[test]
+    fn a_narrow_band_on_a_fast_shaft_keeps_its_false_alarm_rate() {
+        let seeds = 30;
+        let m = 20_000.0 / 258.0;
+        let exact = narrow_band_false_alarms(seeds, independent_per_term(m, 300.0, 20_000.0));
+        let gumbel = narrow_band_false_alarms(seeds, f64::INFINITY);
+        // At α = 0.2 about 6 of 30 may alarm; the Gumbel law's thresholds give far more.
+        assert!(exact <= 11, "max-of-n law: {exact} of {seeds}");
+        assert!(
+            gumbel > exact + 5,
+            "Gumbel law: {gumbel}, max-of-n law: {exact}"
+        );
     }
 
     #[test]

@@ -74,8 +74,9 @@ use crate::amplitude::AmplitudeStream;
 use crate::angle::{self, classify, Direction, PassTracker, SmoothedAngleStream, Unwrapper};
 use crate::consistency::ConsistencyAccumulator;
 use crate::diagnose::{
-    check_settings, choose_band, conclude, end_guard_samples, order_accumulator, peak_config,
-    resolve_band, BandOutcome, DiagnoseConfig, Diagnosis, MotionStats,
+    check_settings, choose_band, conclude, end_guard_samples, order_accumulator,
+    pass_peak_independence, peak_config, resolve_band, BandOutcome, DiagnoseConfig, Diagnosis,
+    MotionStats,
 };
 use crate::error::DiagnoseError;
 use crate::filter::{butterworth_bandpass, ZeroPhaseStream};
@@ -623,6 +624,7 @@ impl StreamDiagnoser {
         } else {
             1.0
         };
+        peak_cfg.independent_per_term = pass_peak_independence(cfg, chunk_len, band_hz, fs);
         // The prefix's smoothing: the noise that sets it is estimated on the same first
         // samples as for a whole record (`angle::NOISE_ESTIMATE_SAMPLES`).
         let half_width = shaft.smoothing_half_width;
