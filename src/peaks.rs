@@ -502,8 +502,8 @@ const GRID_MAX_TERMS: u32 = 12;
 const GRID_STEP: f64 = 0.02;
 /// The grid reaches this far past `ln n` (survival e^{−50}): every tail probability used.
 const GRID_TAIL: f64 = 50.0;
-/// Laws kept, one per node of `n`.
-const LAWS_KEPT: usize = 64;
+/// Laws kept, one per node of `n` (about 0.5 MB each).
+const LAWS_KEPT: usize = 16;
 
 /// The laws of the mean of `t = 1..=12` independent copies of one variable (the maximum of
 /// `n` standard exponentials, or a standard Gumbel variable for `n` = ∞) on a grid, and the
@@ -719,6 +719,9 @@ fn compute_laws(n: f64) -> MeanLaws {
             out.truncate(t * (m - 1) + 1);
             out.iter().map(|&v| (v / len as f64).max(0.0)).collect()
         };
+        // Cells of the mean: the sum's cells (of h / t in the mean) gathered t at a time, so
+        // that every law keeps about m cells of h.
+        let masses: Vec<f64> = masses.chunks(t).map(|c| c.iter().sum()).collect();
         let total: f64 = masses.iter().sum();
         let mut acc = 0.0;
         let cum: Vec<f64> = masses
@@ -739,10 +742,9 @@ fn compute_laws(n: f64) -> MeanLaws {
             })
             .collect();
         sf.reverse();
-        let tf = t as f64;
         grid.push(std::sync::Arc::new(MeanLaw::Grid {
             lo,
-            step: h / tf,
+            step: h,
             cum,
             sf,
         }));
