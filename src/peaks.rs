@@ -394,32 +394,14 @@ fn by_node_vec(n: f64, counts: &[(u32, usize)], p: f64) -> Vec<(u32, f64)> {
             .map(|&(t, c)| (laws.of(t), c as f64 / total, f64::from(t).sqrt()))
             .collect();
         let cdf = |x: f64| -> f64 { mix.iter().map(|(l, w, _)| w * l.cdf(x)).sum() };
-        let (mut a, mut b) = (laws.support[0], laws.support[1]);
-        for _ in 0..100 {
-            let m = 0.5 * (a + b);
-            if cdf(m) < 0.5 {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
-        let med = 0.5 * (a + b);
+        let med = bisect(laws.support[0], laws.support[1], |x| cdf(x) < 0.5);
         // MAD of u = (v − med)·√t over the mixture.
         let within = |d: f64| -> f64 {
             mix.iter()
                 .map(|(l, w, r)| w * (l.cdf(med + d / r) - l.cdf(med - d / r)))
                 .sum()
         };
-        let (mut a, mut b) = (0.0, laws.support[1] - laws.support[0]);
-        for _ in 0..100 {
-            let m = 0.5 * (a + b);
-            if within(m) < 0.5 {
-                a = m;
-            } else {
-                b = m;
-            }
-        }
-        let mad = 0.5 * (a + b);
+        let mad = bisect(0.0, laws.support[1] - laws.support[0], |d| within(d) < 0.5);
         mix.iter()
             .map(|(l, _, r)| (l.upper_quantile(p) - med) * r / (1.4826 * mad))
             .collect()
@@ -486,6 +468,21 @@ pub fn independent_per_term(chunk_len: f64, bandwidth_hz: f64, sample_rate_hz: f
 
 /// Independent envelope maxima per unit of `M·B/f_s` (see [`independent_per_term`]).
 const INDEPENDENT_PER_SAMPLE_BANDWIDTH: f64 = 1.2;
+
+/// Where `below` turns from true to false on `[lo, hi]` (it must be monotone there): 100
+/// halvings.
+fn bisect(lo: f64, hi: f64, below: impl Fn(f64) -> bool) -> f64 {
+    let (mut a, mut b) = (lo, hi);
+    for _ in 0..100 {
+        let m = 0.5 * (a + b);
+        if below(m) {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
 
 /// The number of pass-peak terms of band `k`, as the thresholds take it (at least 1).
 pub(crate) fn pass_peak_terms(h: &AngleHistogram, k: usize) -> u32 {
@@ -616,26 +613,11 @@ impl MeanLaw {
             MeanLaw::Normal { mean, sd, .. } => (*mean, 0.674_489_750_196_081_7 * sd),
             MeanLaw::Grid { lo, step, cum, .. } => {
                 let hi = lo + (cum.len() as f64 + 1.0) * step;
-                let (mut a, mut b) = (*lo, hi);
-                for _ in 0..100 {
-                    let m = 0.5 * (a + b);
-                    if self.cdf(m) < 0.5 {
-                        a = m;
-                    } else {
-                        b = m;
-                    }
-                }
-                let med = 0.5 * (a + b);
-                let (mut a, mut b) = (0.0, hi - lo);
-                for _ in 0..100 {
-                    let m = 0.5 * (a + b);
-                    if self.cdf(med + m) - self.cdf(med - m) < 0.5 {
-                        a = m;
-                    } else {
-                        b = m;
-                    }
-                }
-                (med, 0.5 * (a + b))
+                let med = bisect(*lo, hi, |x| self.cdf(x) < 0.5);
+                let mad = bisect(0.0, hi - lo, |d| {
+                    self.cdf(med + d) - self.cdf(med - d) < 0.5
+                });
+                (med, mad)
             }
         }
     }
