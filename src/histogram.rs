@@ -20,9 +20,10 @@
 //! chunks, with M the median number of samples per band and pass, and the band value is the
 //! mean of the chunk maxima. The maxima are averaged as squares and the band value is the
 //! square root of that mean: in amplitude units for the figure, while the squared form
-//! ([`AngleHistogram::test`]) is what the significance test uses, because the maximum of a
-//! squared Gaussian envelope (exponential samples) follows a Gumbel law exactly, which
-//! [`crate::peaks`] models. [`BandStatistic::Rms`] is the root mean square.
+//! ([`AngleHistogram::test`]) is what the significance test uses, because the squared
+//! envelope of Gaussian noise is exponential, and the maximum of the few independent values
+//! a chunk holds follows the max-of-n law that [`crate::peaks`] models (the Gumbel law when
+//! there are many). [`BandStatistic::Rms`] is the root mean square.
 //!
 //! # The strongest passes left out
 //! For the pass-peak statistic the histogram also keeps, per band, the shares of the two
