@@ -684,7 +684,7 @@ fn analyse_amplitude(
     )?;
     let mut cfg = *stages.peaks;
     cfg.false_alarm_probability = false_alarm_probability;
-    cfg.independent_per_term = crate::diagnose::pass_peak_independence_of(
+    cfg.independent_per_term = crate::diagnose::pass_peak_independence(
         stages.amplitude,
         chunk_len,
         band_hz,

@@ -295,19 +295,10 @@ pub(crate) fn peak_config(cfg: &DiagnoseConfig) -> PeakConfig {
 }
 
 /// [`PeakConfig::independent_per_term`] for a pass-peak histogram of chunk length
-/// `chunk_len` over the envelope of `band_hz`: [`crate::peaks::independent_per_term`]. The
-/// rectified amplitude keeps the Gumbel limit: the law was measured on the envelope.
+/// `chunk_len` over the amplitude `kind` of `band_hz`: [`crate::peaks::independent_per_term`]
+/// for the envelope. The rectified amplitude keeps the Gumbel limit: the law was measured on
+/// the envelope.
 pub(crate) fn pass_peak_independence(
-    cfg: &DiagnoseConfig,
-    chunk_len: f64,
-    band_hz: [f64; 2],
-    sample_rate_hz: f64,
-) -> f64 {
-    pass_peak_independence_of(cfg.amplitude, chunk_len, band_hz, sample_rate_hz)
-}
-
-/// [`pass_peak_independence`] for an amplitude kind.
-pub(crate) fn pass_peak_independence_of(
     kind: AmplitudeKind,
     chunk_len: f64,
     band_hz: [f64; 2],
@@ -404,7 +395,7 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
     let amp = amp?;
     let chunk_len = chunk_len?;
     peak_cfg.independent_per_term =
-        pass_peak_independence(cfg, chunk_len, band_hz, rec.sample_rate_hz);
+        pass_peak_independence(cfg.amplitude, chunk_len, band_hz, rec.sample_rate_hz);
     // The histogram, and the per-pass and order accumulators, read the same samples.
     let (hist, accumulators) = crate::parallel::join(
         threads,

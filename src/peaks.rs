@@ -348,11 +348,8 @@ pub fn gumbel_mean_z_quantile(t: u32, p: f64) -> f64 {
 /// j = 1…n (Rényi's representation), so κ_r = (r − 1)! Σ_j j^{−r}, extended to real `n` as
 /// Σ_{j ≥ 1} (j^{−r} − (j + n)^{−r}).
 pub fn max_exp_mean_z_quantile(t: u32, n: f64, p: f64) -> f64 {
-    by_node(n, |laws| {
-        let law = laws.of(t);
-        let (med, mad) = law.median_mad();
-        (law.upper_quantile(p) - med) / (1.4826 * mad)
-    })
+    // A histogram of bands of `t` terms only: the shared units are the law's own.
+    pass_peak_thresholds(&[t], n, p)[0]
 }
 
 /// The band thresholds of a pass-peak histogram: for each of `terms` (a tested band's
@@ -365,6 +362,7 @@ pub fn max_exp_mean_z_quantile(t: u32, n: f64, p: f64) -> f64 {
 /// too low: 12.2 against 13.2 at n = 4 and p = 3.7·10⁻⁸, 11.3 against 12.0 for the Gumbel
 /// law).
 pub fn pass_peak_thresholds(terms: &[u32], n: f64, p: f64) -> Vec<f64> {
+    // Distinct term counts and how many bands have each.
     let mut counts: Vec<(u32, usize)> = Vec::new();
     for &t in terms {
         let t = t.max(1);
@@ -373,46 +371,46 @@ pub fn pass_peak_thresholds(terms: &[u32], n: f64, p: f64) -> Vec<f64> {
             None => counts.push((t, 1)),
         }
     }
-    let z_of: Vec<(u32, f64)> = by_node_vec(n, &counts, p);
+    let z = by_node(n, |laws| mixture_thresholds(laws, &counts, p));
     terms
         .iter()
         .map(|&t| {
             let t = t.max(1);
-            z_of.iter()
-                .find(|(tt, _)| *tt == t)
-                .map_or(f64::NAN, |x| x.1)
+            counts
+                .iter()
+                .zip(&z)
+                .find(|(c, _)| c.0 == t)
+                .map_or(f64::NAN, |(_, &z)| z)
         })
         .collect()
 }
 
-/// [`pass_peak_thresholds`] per distinct term count, interpolated between `n`'s nodes.
-fn by_node_vec(n: f64, counts: &[(u32, usize)], p: f64) -> Vec<(u32, f64)> {
-    let at = |laws: &MeanLaws| -> Vec<f64> {
-        let total: f64 = counts.iter().map(|c| c.1 as f64).sum();
-        let mix: Vec<(std::sync::Arc<MeanLaw>, f64, f64)> = counts
-            .iter()
-            .map(|&(t, c)| (laws.of(t), c as f64 / total, f64::from(t).sqrt()))
-            .collect();
-        let cdf = |x: f64| -> f64 { mix.iter().map(|(l, w, _)| w * l.cdf(x)).sum() };
-        let med = bisect(laws.support[0], laws.support[1], |x| cdf(x) < 0.5);
-        // MAD of u = (v − med)·√t over the mixture.
-        let within = |d: f64| -> f64 {
-            mix.iter()
-                .map(|(l, w, r)| w * (l.cdf(med + d / r) - l.cdf(med - d / r)))
-                .sum()
-        };
-        let mad = bisect(0.0, laws.support[1] - laws.support[0], |d| within(d) < 0.5);
+/// The threshold of each of `counts`' term counts (with the number of bands holding it) at
+/// tail probability `p`, in the units of the mixture of their laws (see
+/// [`pass_peak_thresholds`]).
+fn mixture_thresholds(laws: &MeanLaws, counts: &[(u32, usize)], p: f64) -> Vec<f64> {
+    let total: f64 = counts.iter().map(|c| c.1 as f64).sum();
+    let mix: Vec<(std::sync::Arc<MeanLaw>, f64, f64)> = counts
+        .iter()
+        .map(|&(t, c)| (laws.of(t), c as f64 / total, f64::from(t).sqrt()))
+        .collect();
+    let cdf = |x: f64| -> f64 { mix.iter().map(|(l, w, _)| w * l.cdf(x)).sum() };
+    let med = bisect(laws.support[0], laws.support[1], |x| cdf(x) < 0.5);
+    // MAD of u = (v − med)·√t over the mixture.
+    let within = |d: f64| -> f64 {
         mix.iter()
-            .map(|(l, _, r)| (l.upper_quantile(p) - med) * r / (1.4826 * mad))
-            .collect()
+            .map(|(l, w, r)| w * (l.cdf(med + d / r) - l.cdf(med - d / r)))
+            .sum()
     };
-    let z = by_node(n, |laws| at(laws));
-    counts.iter().map(|c| c.0).zip(z).collect()
+    let mad = bisect(0.0, laws.support[1] - laws.support[0], |d| within(d) < 0.5);
+    mix.iter()
+        .map(|(l, _, r)| (l.upper_quantile(p) - med) * r / (1.4826 * mad))
+        .collect()
 }
 
 /// `f` of the laws at the nodes around `n`, interpolated linearly in ln n (∞, NaN and
 /// n ≥ 512: the Gumbel laws).
-fn by_node<R: Interpolate>(n: f64, f: impl Fn(&MeanLaws) -> R) -> R {
+fn by_node(n: f64, f: impl Fn(&MeanLaws) -> Vec<f64>) -> Vec<f64> {
     if n.is_nan() || n >= GUMBEL_MIN_INDEPENDENT {
         return f(&mean_laws(f64::INFINITY));
     }
@@ -432,25 +430,7 @@ fn by_node<R: Interpolate>(n: f64, f: impl Fn(&MeanLaws) -> R) -> R {
         return a;
     }
     let b = f(&mean_laws(node(j + 1.0)));
-    a.towards(&b, frac)
-}
-
-/// Linear interpolation of thresholds.
-trait Interpolate {
-    fn towards(self, other: &Self, frac: f64) -> Self;
-}
-impl Interpolate for f64 {
-    fn towards(self, other: &Self, frac: f64) -> Self {
-        self + frac * (other - self)
-    }
-}
-impl Interpolate for Vec<f64> {
-    fn towards(self, other: &Self, frac: f64) -> Self {
-        self.iter()
-            .zip(other)
-            .map(|(a, b)| a + frac * (b - a))
-            .collect()
-    }
+    a.iter().zip(&b).map(|(a, b)| a + frac * (b - a)).collect()
 }
 
 /// `n` of the max-of-n law ([`max_exp_mean_z_quantile`]) for pass-peak terms that are
@@ -603,21 +583,6 @@ impl MeanLaw {
                 let w = z + (z * z - 1.0) * g1 / 6.0 + (z.powi(3) - 3.0 * z) * g2 / 24.0
                     - (2.0 * z.powi(3) - 5.0 * z) * g1 * g1 / 36.0;
                 mean + sd * w
-            }
-        }
-    }
-
-    /// Median and median absolute deviation.
-    fn median_mad(&self) -> (f64, f64) {
-        match self {
-            MeanLaw::Normal { mean, sd, .. } => (*mean, 0.674_489_750_196_081_7 * sd),
-            MeanLaw::Grid { lo, step, cum, .. } => {
-                let hi = lo + (cum.len() as f64 + 1.0) * step;
-                let med = bisect(*lo, hi, |x| self.cdf(x) < 0.5);
-                let mad = bisect(0.0, hi - lo, |d| {
-                    self.cdf(med + d) - self.cdf(med - d) < 0.5
-                });
-                (med, mad)
             }
         }
     }

@@ -624,7 +624,8 @@ impl StreamDiagnoser {
         } else {
             1.0
         };
-        peak_cfg.independent_per_term = pass_peak_independence(cfg, chunk_len, band_hz, fs);
+        peak_cfg.independent_per_term =
+            pass_peak_independence(cfg.amplitude, chunk_len, band_hz, fs);
         // The prefix's smoothing: the noise that sets it is estimated on the same first
         // samples as for a whole record (`angle::NOISE_ESTIMATE_SAMPLES`).
         let half_width = shaft.smoothing_half_width;
@@ -831,7 +832,7 @@ mod tests {
     /// 1.3 s): `n` samples at 1 kHz of a zigzag turning every third sample with no angle
     /// smoothing, random acceleration, bands of 1°, and so thousands of tiny passes over a
     /// range of a thousand degrees. Each band then holds a different small number of pass maxima,
-    /// whose peak thresholds ([`crate::peaks::gumbel_mean_z_quantile`]) were computed afresh
+    /// whose peak thresholds ([`crate::peaks::pass_peak_thresholds`]) were computed afresh
     /// for every band and call.
     fn reversing(n: usize) -> (Recording, DiagnoseConfig) {
         let mut rng = crate::testutil::uniform_lcg(5);
