@@ -762,7 +762,15 @@ pub fn assess(
             .with_recurrence(unseen)
             .as_companion()
     }));
-    let matching = matching::match_hypotheses(&extents, &hyp, &covered, &cfg.matching);
+    let a = cfg.geometry.characteristic_angles_deg();
+    let match_cfg = MatchConfig {
+        max_width_deg: cfg
+            .peaks
+            .merge_deg
+            .min(a.outer_race.min(a.inner_race).min(a.ball) / 3.0),
+        ..cfg.matching
+    };
+    let matching = matching::match_hypotheses(&extents, &hyp, &covered, &match_cfg);
     let group_confidence = confidence::groups(hist, peaks, &cfg.confidence);
     // Companions count in the verdict's confidence by their margin over their own threshold.
     let mut with_companions = group_confidence.clone();

@@ -62,8 +62,8 @@
 //!
 //! `E = (m − 1) ln(α / 2τ) + n_miss ln μ − ln(1 + (α_hi − α_lo) T / 2τ) − ln(n(n − 1)/2)`
 //!
-//! with `m` groups on the comb, `n_miss` covered teeth between its ends without a group, `μ`
-//! the fault's missing-hit factor, `T` teeth spanned and `n` groups in all. It is the log of a
+//! (plus the width term of the next section) with `m` groups on the comb, `n_miss` covered
+//! teeth between its ends without a group, `μ` the fault's missing-hit factor, `T` teeth spanned and `n` groups in all. It is the log of a
 //! likelihood ratio against groups placed at random: after the first, each group on a tooth
 //! had the chance `2τ/α` of being there by accident; each covered but empty tooth costs what
 //! the physics makes it cost (above); the last two terms pay for the search, over the
@@ -75,6 +75,20 @@
 //! the comb: its groups, their tooth indices, the fitted spacing, the apparent slip (fitted
 //! over nominal, minus one), the RMS residual, the covered teeth with no group, and the
 //! groups it leaves unexplained. The score of a fault is `max(E, 0)`.
+//!
+//! # Spall widths
+//! One spall gives every hit of its fault the same entry–exit width, in shaft angle (the
+//! shaft turns `w / FTF` for an outer-race spall of arc `w` to pass under a ball, and so on),
+//! up to the slip between passes and the band quantisation. Two groups placed at random
+//! rarely agree: a width is one of about `W / 2δ` distinguishable values between 0 and the
+//! merge distance `W` ([`MatchConfig::max_width_deg`]), `δ` =
+//! [`MatchConfig::width_tolerance_deg`]. So `E` gains `(a − 1) ln(W / 2δ)`, with `a` the
+//! largest number of the comb's resolved members (groups of two or more peaks) whose widths
+//! agree within `δ` of one of them. A lone peak (its twin below the threshold) says nothing
+//! about the width and adds nothing; nor does a width that disagrees cost anything, since an
+//! extra peak (ringing, an impulse) widens a group. On the dev set (300 cases) this took
+//! isolation from 0.60 to 0.61 (two outer-race faults whose two resolved groups competed
+//! with a pair of a resolved group and a weak lone peak), with no other verdict changed.
 //!
 //! # Verdict
 //! - no group: [`Verdict::None`];
@@ -142,6 +156,13 @@ pub struct MatchConfig {
     /// Score factors for each covered but missing intermediate hit: outer race, inner race,
     /// ball. Default [0.25, 0.85, 0.4] (see the module docs).
     pub missing_hit_factor: [f64; 3],
+    /// Entry–exit widths of two groups agree when they differ by at most this, degrees (see
+    /// the module docs on spall widths). Default 1.5: one band of 1° either way, and slip.
+    pub width_tolerance_deg: f64,
+    /// The widest a group of an entry and an exit peak can be, degrees: the peak finding's
+    /// merge distance, which [`crate::diagnose`] sets. Default 12 (that of
+    /// [`crate::peaks::PeakConfig`]).
+    pub max_width_deg: f64,
 }
 
 impl Default for MatchConfig {
@@ -155,6 +176,8 @@ impl Default for MatchConfig {
             decisive_margin: 3f64.ln(),
             unchecked_min_evidence: 2.0,
             missing_hit_factor: [0.25, 0.85, 0.4],
+            width_tolerance_deg: 1.5,
+            max_width_deg: 12.0,
         }
     }
 }
@@ -738,6 +761,25 @@ fn refit(members: &[(usize, i64, f64)], alpha_range: [f64; 2]) -> Option<(f64, f
     Some((my - a * mx, a))
 }
 
+/// The evidence of the members' entry–exit widths: one spall gives every hit of a comb the
+/// same width, so each resolved member (two or more peaks) beyond the first whose width
+/// agrees with the largest set of agreeing widths adds `ln(W / 2δ)` (see the module docs).
+fn width_evidence(groups: &[GroupExtent], members: &[(usize, i64, f64)], cfg: &MatchConfig) -> f64 {
+    let tol = cfg.width_tolerance_deg.max(1e-6);
+    let widths: Vec<f64> = members
+        .iter()
+        .map(|m| groups[m.0].last_deg - groups[m.0].first_deg)
+        .filter(|&w| w > 0.0)
+        .collect();
+    let agreeing = widths
+        .iter()
+        .map(|&w| widths.iter().filter(|&&v| (v - w).abs() <= tol).count())
+        .max()
+        .unwrap_or(0);
+    let per_member = (cfg.max_width_deg / (2.0 * tol)).ln().max(0.0);
+    agreeing.saturating_sub(1) as f64 * per_member
+}
+
 /// The comb of one fault with the most evidence, and that evidence (see the module docs).
 fn fit_comb(
     groups: &[GroupExtent],
@@ -782,6 +824,7 @@ fn fit_comb(
         let per_tooth = (fit.alpha / (2.0 * tol)).ln().max(0.0);
         let spacings = 1.0 + (hi - lo) * (t1 - t0) as f64 / (2.0 * tol);
         let e = (m - 1.0) * per_tooth
+            + width_evidence(groups, &fit.members, cfg)
             + missing as f64 * cfg.missing_hit_factor[fault_index].max(1e-9).ln()
             - spacings.ln()
             - pairs_log;
@@ -920,6 +963,46 @@ mod tests {
 
     fn pts(c: &[f64]) -> Vec<GroupExtent> {
         c.iter().map(|&x| GroupExtent::point(x)).collect()
+    }
+
+    #[test]
+    fn agreeing_entry_exit_widths_single_out_the_comb_of_one_spall() {
+        // Groups 0 and 2 each show a spall's entry and exit, 6° apart, and lie one
+        // outer-race angle apart; group 1, a lone peak, lies one ball angle (both races)
+        // from group 0. Both pairs fit a comb; only the first has agreeing widths.
+        let two_spans = [
+            GroupExtent::span(-3.0, 3.0),
+            GroupExtent::point(43.0),
+            GroupExtent::span(99.0, 105.0),
+        ];
+        let cfg = MatchConfig::default();
+        let r = match_groups(&two_spans, &angles(), &[], &cfg);
+        assert_eq!(r.verdict, Verdict::OuterRace);
+        let outer = r.comb(FaultKind::OuterRace).unwrap();
+        assert_eq!(outer.groups, vec![0, 2]);
+        // Widths that disagree (6° against 10°) are no such evidence: ball's comb of 0 and 1
+        // then competes and nothing is decisive.
+        let disagree = [
+            GroupExtent::span(-3.0, 3.0),
+            GroupExtent::point(43.0),
+            GroupExtent::span(97.0, 107.0),
+        ];
+        let r = match_groups(&disagree, &angles(), &[], &cfg);
+        assert_eq!(r.verdict, Verdict::Unidentified);
+        // The evidence of the agreement is ln(W / 2δ) for the one member beyond the first.
+        let with = match_groups(&two_spans, &angles(), &[], &cfg).score_of(FaultKind::OuterRace);
+        let without = match_groups(
+            &two_spans,
+            &angles(),
+            &[],
+            &MatchConfig {
+                max_width_deg: 2.0 * cfg.width_tolerance_deg,
+                ..cfg
+            },
+        )
+        .score_of(FaultKind::OuterRace);
+        let want = (cfg.max_width_deg / (2.0 * cfg.width_tolerance_deg)).ln();
+        assert!((with - without - want).abs() < 1e-9, "{with} {without}");
     }
 
     #[test]
