@@ -43,6 +43,9 @@
 //!    [`ConsistencyConfig::false_alarm_probability`] (default 0.01), with `N` (Bonferroni) the
 //!    bands with `n_b ≥ min_passes` in [`ConsistencyAccumulator::finish`], and the candidate
 //!    peaks tested in [`crate::peaks::require_consistency`] ([`PassConsistency::judge`]).
+//!    A band where even a hit on every pass could not reach that level (`p0^(n_b − 1) > α / N`:
+//!    three passes at p0 = 0.05 give 0.0025) is [`BandVerdict::Undetermined`], not
+//!    inconsistent: its count cannot tell a hit from a one-off.
 //!
 //! # Measured (dev set, 100 cases, `scripts/evaluate.sh --count 100 --threads 2`)
 //! With [`ConsistencyMode::Required`]: isolation 0.54 → 0.40, detection 0.81 → 0.66, false
@@ -375,8 +378,14 @@ impl PassConsistency {
     pub fn judge(&mut self, tests: usize, cfg: &ConsistencyConfig) {
         let alpha = cfg.false_alarm_probability.clamp(1e-12, 1.0);
         self.tail_threshold = alpha / tests.max(1) as f64;
+        let p0 = self.background_rate;
         for b in &mut self.bands {
-            b.verdict = if b.passes < cfg.min_passes.max(1) {
+            // With the strongest pass left out, the best a band can show is k − 1 = n − 1 hits
+            // of n − 1, probability p0^(n−1): where even that misses the level, the count
+            // cannot tell a hit from a one-off, whatever it is.
+            let best =
+                binomial_upper_tail(b.passes.saturating_sub(1), b.passes.saturating_sub(1), p0);
+            b.verdict = if b.passes < cfg.min_passes.max(1) || best > self.tail_threshold {
                 BandVerdict::Undetermined
             } else if b.tail_probability <= self.tail_threshold {
                 BandVerdict::Consistent
@@ -672,6 +681,24 @@ mod tests {
             .iter()
             .all(|b| b.verdict == BandVerdict::Undetermined));
         assert_eq!(c.bands_tested, 0);
+    }
+
+    #[test]
+    fn a_hit_on_every_one_of_three_passes_is_not_called_inconsistent() {
+        // Three passes, a clear hit at 10° on each: with the strongest pass left out the best
+        // count is 2 of 2, p0² = 0.0025, which cannot reach α/N over 30 bands. The count
+        // cannot tell, so the verdict is undetermined, not "a one-off".
+        let hits: Vec<(usize, f64, f64)> = (0..3).map(|p| (p, 10.0, 9.0)).collect();
+        let data = strokes(3, 30.0, 20, &hits, 5);
+        let c = run(&data, 1.0, &ConsistencyConfig::default(), 64);
+        let hit = c.at(10.0).unwrap();
+        assert_eq!((hit.passes_hit, hit.passes), (3, 3));
+        assert_eq!(hit.verdict, BandVerdict::Undetermined);
+        // With eight passes the same hit is consistent.
+        let hits: Vec<(usize, f64, f64)> = (0..8).map(|p| (p, 10.0, 9.0)).collect();
+        let data = strokes(8, 30.0, 20, &hits, 5);
+        let c = run(&data, 1.0, &ConsistencyConfig::default(), 64);
+        assert_eq!(c.at(10.0).unwrap().verdict, BandVerdict::Consistent);
     }
 
     #[test]
