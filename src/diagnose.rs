@@ -53,7 +53,7 @@ use crate::bearing::{BearingGeometry, CharacteristicAngles, Orders};
 use crate::comb_scan::{self, CombScan, CombScanConfig};
 use crate::companion::{self, Companion, CompanionConfig, CompanionSearch};
 use crate::confidence::{self, ConfidenceConfig, GroupConfidence};
-use crate::consistency::{ConsistencyAccumulator, PassConsistency};
+use crate::consistency::{BandVerdict, ConsistencyAccumulator, PassConsistency};
 use crate::error::DiagnoseError;
 use crate::filter::{butterworth_bandpass, SosFilter};
 use crate::histogram::{self, AngleHistogram, HistogramConfig};
@@ -727,7 +727,12 @@ pub fn assess(
     let hyp = Hypotheses::new(&cfg.geometry, &cfg.matching);
     let mut extents = extents;
     let companions = match (cfg.companion.mode, peaks.groups.as_slice()) {
-        (CompanionSearch::LoneGroup, [g]) => {
+        // A lone group that too few of its passes showed (a coincidence of one-off impulses,
+        // by the cross-pass count) gets no companions: they would type an impulse.
+        (CompanionSearch::LoneGroup, [g])
+            if g.pass_consistency
+                .map_or(true, |c| c.verdict != BandVerdict::Inconsistent) =>
+        {
             let a = cfg.geometry.characteristic_angles_deg();
             let merge = cfg
                 .peaks
@@ -1070,6 +1075,63 @@ mod tests {
 
     /// The paper's bearing: FTF 0.4412, so a 4° spall arc spans 9.07° of shaft angle (its
     /// recording shows entry and exit 7° apart), within a third of the smallest angle.
+    #[test]
+    fn a_lone_group_of_coinciding_impulses_gets_no_companions() {
+        // A healthy paper profile (two cycles, four passes over 0–144°) with one-off impulses
+        // added: at 50° on the first forward and the first reverse pass (a coincidence that
+        // passes the direction and strongest-pass-out checks), and once each at 50° + 43°
+        // and 50° + 86°, where the ball predicts its next hits. The cross-pass count shows
+        // 50° on two passes of four: the group is a coincidence, and a search for its
+        // companions would only type impulses.
+        let cfg = SynthConfig {
+            fault: None,
+            sample_rate_hz: 4000.0,
+            resonance_hz: 1400.0,
+            seed: 3,
+            ..SynthConfig::default()
+        };
+        let mut rec = generate(&cfg).unwrap().recording;
+        let fs = rec.sample_rate_hz;
+        // The first sample of pass `p` (0 forward, 1 reverse, 2 forward, ...) at `deg`.
+        let at = |rec: &Recording, pass: usize, deg: f64| -> usize {
+            let a = &rec.shaft_angle_deg;
+            let mut seen = 0;
+            for i in 1..a.len() {
+                let (lo, hi) = (a[i - 1].min(a[i]), a[i - 1].max(a[i]));
+                if lo < deg && deg <= hi && a[i] != a[i - 1] {
+                    if seen == pass {
+                        return i;
+                    }
+                    seen += 1;
+                }
+            }
+            panic!("pass {pass} does not reach {deg}°");
+        };
+        let knock = |rec: &mut Recording, i0: usize| {
+            for j in 0..400.min(rec.accel.len() - i0) {
+                let t = j as f64 / fs;
+                let w = 2.0 * std::f64::consts::PI * cfg.resonance_hz;
+                rec.accel[i0 + j] += 30.0 * (-0.02 * w * t).exp() * (w * t).sin();
+            }
+        };
+        for (pass, deg) in [(0, 50.0), (1, 50.0), (2, 93.0), (3, 136.0)] {
+            let i = at(&rec, pass, deg);
+            knock(&mut rec, i);
+        }
+        let d = diagnose(&rec, &DiagnoseConfig::new(cfg.geometry)).unwrap();
+        let lone = match d.peaks.groups.as_slice() {
+            [g] => g,
+            other => panic!("{} groups: {}", other.len(), d.explanation),
+        };
+        assert!((lone.angle_deg - 50.0).abs() < 3.0, "{}", lone.angle_deg);
+        assert_eq!(
+            lone.pass_consistency.map(|c| c.verdict),
+            Some(BandVerdict::Inconsistent)
+        );
+        assert!(d.companions.is_empty(), "{:?}", d.companions);
+        assert_eq!(d.verdict, Verdict::Unidentified);
+    }
+
     #[test]
     fn the_cross_direction_reach_is_the_spall_arc_in_shaft_angle() {
         let g = BearingGeometry::from_mm_deg(8, 4.0, 34.0, 0.0).unwrap();
