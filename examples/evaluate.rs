@@ -643,14 +643,24 @@ fn run_case(
                         )
                     })
                     .collect();
+                let hits: Vec<String> = d
+                    .peaks
+                    .groups
+                    .iter()
+                    .map(|g| match g.pass_consistency {
+                        Some(c) => format!("{}/{}", c.passes_hit, c.passes),
+                        None => "-".to_string(),
+                    })
+                    .collect();
                 evidence = format!(
-                    " passes {} groups {} companions {} scores {} comb scan {} groups' verdict {}",
+                    " passes {} groups {} companions {} scores {} comb scan {} groups' verdict {} passes hit {}",
                     d.motion.passes,
                     d.peaks.groups.len(),
                     d.companions.len(),
                     scores.join(","),
                     scan.join(","),
-                    d.matching.verdict
+                    d.matching.verdict,
+                    hits.join(",")
                 );
                 d.verdict
             })
