@@ -725,6 +725,9 @@ pub fn assess(
         .collect();
     let covered = peaks.covered_intervals(hist);
     let hyp = Hypotheses::new(&cfg.geometry, &cfg.matching);
+    // The merge distance of the peak finding (`peak_config`): a group's neighbourhood, and the
+    // widest entry–exit width.
+    let merge = peak_config(cfg).merge_deg;
     let mut extents = extents;
     let companions = match (cfg.companion.mode, peaks.groups.as_slice()) {
         // A lone group that too few of its passes showed (a coincidence of one-off impulses,
@@ -733,11 +736,6 @@ pub fn assess(
             if g.pass_consistency
                 .map_or(true, |c| c.verdict != BandVerdict::Inconsistent) =>
         {
-            let a = cfg.geometry.characteristic_angles_deg();
-            let merge = cfg
-                .peaks
-                .merge_deg
-                .min(a.outer_race.min(a.inner_race).min(a.ball) / 3.0);
             companion::search(
                 hist,
                 peaks,
@@ -767,12 +765,8 @@ pub fn assess(
             .with_recurrence(unseen)
             .as_companion()
     }));
-    let a = cfg.geometry.characteristic_angles_deg();
     let match_cfg = MatchConfig {
-        max_width_deg: cfg
-            .peaks
-            .merge_deg
-            .min(a.outer_race.min(a.inner_race).min(a.ball) / 3.0),
+        max_width_deg: merge,
         ..cfg.matching
     };
     let matching = matching::match_hypotheses(&extents, &hyp, &covered, &match_cfg);
@@ -1073,8 +1067,6 @@ mod tests {
     use super::*;
     use crate::synth::{generate, MotionProfile, SynthConfig};
 
-    /// The paper's bearing: FTF 0.4412, so a 4° spall arc spans 9.07° of shaft angle (its
-    /// recording shows entry and exit 7° apart), within a third of the smallest angle.
     #[test]
     fn a_lone_group_of_coinciding_impulses_gets_no_companions() {
         // A healthy paper profile (two cycles, four passes over 0–144°) with one-off impulses
@@ -1132,6 +1124,8 @@ mod tests {
         assert_eq!(d.verdict, Verdict::Unidentified);
     }
 
+    /// The paper's bearing: FTF 0.4412, so a 4° spall arc spans 9.07° of shaft angle (its
+    /// recording shows entry and exit 7° apart), within a third of the smallest angle.
     #[test]
     fn the_cross_direction_reach_is_the_spall_arc_in_shaft_angle() {
         let g = BearingGeometry::from_mm_deg(8, 4.0, 34.0, 0.0).unwrap();

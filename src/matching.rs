@@ -63,10 +63,11 @@
 //! `E = (m − 1) ln(α / 2τ) + n_miss ln μ − ln(1 + (α_hi − α_lo) T / 2τ) − ln(n(n − 1)/2)`
 //!
 //! (plus the width term of the next section) with `m` groups on the comb, `n_miss` covered
-//! teeth between its ends without a group, `μ` the fault's missing-hit factor, `T` teeth spanned and `n` groups in all. It is the log of a
-//! likelihood ratio against groups placed at random: after the first, each group on a tooth
-//! had the chance `2τ/α` of being there by accident; each covered but empty tooth costs what
-//! the physics makes it cost (above); the last two terms pay for the search, over the
+//! teeth between its ends without a group, `μ` the fault's missing-hit factor, `T` teeth
+//! spanned and `n` groups in all. It is the log of a likelihood ratio against groups placed
+//! at random: after the first, each group on a tooth had the chance `2τ/α` of being there by
+//! accident; each covered but empty tooth costs what the physics makes it cost (above); the
+//! last two terms pay for the search, over the
 //! distinguishable spacings in the window and over the pairs that could anchor a comb (the
 //! look-elsewhere effect: a chance comb is easy among many groups). Above 40 groups, combs
 //! are anchored only on pairs of near neighbours (8 by angle) at most 8 teeth apart, which
