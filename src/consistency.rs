@@ -383,8 +383,7 @@ impl PassConsistency {
             // With the strongest pass left out, the best a band can show is k − 1 = n − 1 hits
             // of n − 1, probability p0^(n−1): where even that misses the level, the count
             // cannot tell a hit from a one-off, whatever it is.
-            let best =
-                binomial_upper_tail(b.passes.saturating_sub(1), b.passes.saturating_sub(1), p0);
+            let best = p0.powi(b.passes.saturating_sub(1) as i32);
             b.verdict = if b.passes < cfg.min_passes.max(1) || best > self.tail_threshold {
                 BandVerdict::Undetermined
             } else if b.tail_probability <= self.tail_threshold {
