@@ -8,7 +8,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use angle_diag::amplitude::{amplitude, AmplitudeKind};
+use angle_diag::amplitude::{amplitude, envelope_step, AmplitudeKind};
 use angle_diag::angle::{self, AngleConfig};
 use angle_diag::diagnose::{band_histogram, diagnose, BandChoice, DiagnoseConfig};
 use angle_diag::filter::butterworth_bandpass;
@@ -99,9 +99,9 @@ fn stream(c: &mut Criterion) {
                 .expect("histogram")
             })
         });
-        // The same stage as `diagnose` runs it: the two halves filtered together beside the
-        // pass-peak chunk length, the envelope's blocks on both cores.
-        group.bench_function(format!("filter_{}_histogram_2threads", kind.label()), |b| {
+        // The same stage as `diagnose` runs it: band-pass and amplitude in one block FFT
+        // (`spectral`), beside the pass-peak chunk length. The 2 kHz band reads every sample.
+        group.bench_function(format!("spectral_{}_histogram", kind.label()), |b| {
             b.iter(|| {
                 band_histogram(
                     &filter,
@@ -109,11 +109,31 @@ fn stream(c: &mut Criterion) {
                     &shaft_stage,
                     kind,
                     &HistogramConfig::default(),
+                    1,
                 )
                 .expect("histogram")
             })
         });
     }
+    // A resonance-wide band (400 Hz): the envelope is read at every 4th sample, and only
+    // those samples are computed.
+    let narrow = [2800.0, 3200.0];
+    let step = envelope_step(AmplitudeKind::Envelope, narrow, rec.sample_rate_hz);
+    let picked = shaft_stage.decimated(step);
+    let filter = butterworth_bandpass(4, narrow[0], narrow[1], rec.sample_rate_hz).expect("filter");
+    group.bench_function(format!("spectral_envelope_histogram_step{step}"), |b| {
+        b.iter(|| {
+            band_histogram(
+                &filter,
+                black_box(&rec.accel),
+                &picked,
+                AmplitudeKind::Envelope,
+                &HistogramConfig::default(),
+                step,
+            )
+            .expect("histogram")
+        })
+    });
     group.finish();
 }
 

@@ -51,6 +51,25 @@
 //! `block_len` samples is transformed in one FFT of its own length and matches
 //! `scipy.signal.hilbert` exactly.
 //!
+//! # The envelope's own sample rate
+//!
+//! The envelope of a signal band-passed to a band of width `B` carries nothing faster than
+//! the band is wide: its spectrum lies within about ±B (Bedrosian again, and the skirts of the
+//! zero-phase Butterworth response, which is down by 48 dB at one band width from the band's
+//! centre and by 80 dB at 1.6 band widths). So the stages after the amplitude, which only
+//! read the envelope (the angle histogram, the pass-by-pass counts, the order spectrum), lose
+//! nothing by taking every `step`-th sample of it ([`envelope_step`]): the largest power of
+//! two at most [`MAX_ENVELOPE_STEP`] that leaves [`ENVELOPE_RATE_PER_HZ`] = 16 samples per
+//! second per hertz of band width, eight times the rate of the ±B spectrum. The envelope's
+//! largest sample in an interval (the pass-peak statistic) is then within about 0.5 % of the
+//! full-rate largest: a peak shaped like `cos(πBt)`, the fastest the band allows, sampled at
+//! `16B` is missed by at most half a sample, and `1 − cos(π/32) ≈ 0.005`. (At 8 samples per
+//! hertz, 2 %, the dev evaluation lost three of its 111 isolations against full rate; at 16,
+//! one.) The paper's band of 261 Hz at 50 kHz keeps every 8th sample; a wide band keeps every
+//! sample. The rectified
+//! amplitude carries its carrier and is never decimated. The pipeline computes the picked
+//! samples only, in the band-pass's own FFT ([`crate::spectral`]).
+//!
 //! # Conventions and end effects
 //!
 //! * The input should be band-passed (as the pipeline does): the block taper leaks energy near
@@ -106,6 +125,44 @@ impl AmplitudeKind {
             AmplitudeKind::Abs => "rectified",
         }
     }
+}
+
+/// The largest envelope step ([`envelope_step`]).
+pub const MAX_ENVELOPE_STEP: usize = 64;
+
+/// Envelope samples kept per second per hertz of band width ([`envelope_step`]).
+pub const ENVELOPE_RATE_PER_HZ: f64 = 16.0;
+
+/// Every how many samples the amplitude of a signal band-passed to `band_hz` at
+/// `sample_rate_hz` is read (see the module docs): for the envelope, the largest power of two
+/// `d ≤` [`MAX_ENVELOPE_STEP`] with `sample_rate_hz / d ≥` [`ENVELOPE_RATE_PER_HZ`] `· (hi − lo)`;
+/// 1 for the rectified signal and for a band that is not a finite positive interval.
+///
+/// ```
+/// use angle_diag::amplitude::{envelope_step, AmplitudeKind};
+/// assert_eq!(envelope_step(AmplitudeKind::Envelope, [3906.0, 4167.0], 50_000.0), 8);
+/// assert_eq!(envelope_step(AmplitudeKind::Envelope, [1000.0, 20_000.0], 50_000.0), 1);
+/// assert_eq!(envelope_step(AmplitudeKind::Abs, [3906.0, 4167.0], 50_000.0), 1);
+/// ```
+pub fn envelope_step(kind: AmplitudeKind, band_hz: [f64; 2], sample_rate_hz: f64) -> usize {
+    if kind == AmplitudeKind::Abs {
+        return 1;
+    }
+    let width_hz = band_hz[1] - band_hz[0];
+    let room = sample_rate_hz / (ENVELOPE_RATE_PER_HZ * width_hz);
+    if !(room.is_finite() && width_hz > 0.0) {
+        return 1;
+    }
+    let mut step = 1;
+    while 2 * step <= MAX_ENVELOPE_STEP && (2 * step) as f64 <= room {
+        step *= 2;
+    }
+    step
+}
+
+/// Every `step`-th sample of `x`, from the first (all of them for a step of 0 or 1).
+pub fn every_nth(x: &[f64], step: usize) -> Vec<f64> {
+    x.iter().step_by(step.max(1)).copied().collect()
 }
 
 /// The rectified signal `|x[n]|`.
@@ -994,5 +1051,33 @@ mod tests {
         s.push(&[-1.0, 2.0], &mut out);
         s.finish(&mut out);
         assert_eq!(out, vec![1.0, 2.0]);
+    }
+
+    #[test]
+    fn envelope_step_leaves_sixteen_samples_per_hertz_of_band() {
+        // 50 kHz / (16 · 261 Hz) = 12.0: the power of two below is 8.
+        assert_eq!(
+            envelope_step(AmplitudeKind::Envelope, [3906.0, 4167.0], 50_000.0),
+            8
+        );
+        // Narrow bands are capped.
+        assert_eq!(
+            envelope_step(AmplitudeKind::Envelope, [1000.0, 1010.0], 51_200.0),
+            64
+        );
+        for (band, fs) in [([2000.0, 2600.0], 10_000.0), ([500.0, 700.0], 25_600.0)] {
+            let step = envelope_step(AmplitudeKind::Envelope, band, fs);
+            let rate = fs / step as f64;
+            assert!(rate >= 16.0 * (band[1] - band[0]), "{band:?} {fs}: {step}");
+            assert!(
+                step == 1 || rate < 32.0 * (band[1] - band[0]),
+                "{band:?} {fs}: {step}"
+            );
+        }
+        assert_eq!(
+            envelope_step(AmplitudeKind::Envelope, [f64::NAN, 1.0], 1e3),
+            1
+        );
+        assert_eq!(envelope_step(AmplitudeKind::Envelope, [3.0, 1.0], 1e3), 1);
     }
 }

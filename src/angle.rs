@@ -204,6 +204,33 @@ pub struct ShaftAngle {
     pub angle_noise_deg: f64,
 }
 
+impl ShaftAngle {
+    /// Every `step`-th sample (from the first), as the stages after the envelope read them
+    /// ([`crate::amplitude::envelope_step`]): angle, speed and direction picked, the passes
+    /// found afresh on the picked directions (so a pass is a run of picked samples, as a
+    /// stream of picked samples segments them), and the dwell fraction counted over the picked
+    /// samples. A step of 0 or 1 gives a copy.
+    pub fn decimated(&self, step: usize) -> ShaftAngle {
+        let step = step.max(1);
+        if step == 1 {
+            return self.clone();
+        }
+        let angle_deg = crate::amplitude::every_nth(&self.angle_deg, step);
+        let speed_deg_s = crate::amplitude::every_nth(&self.speed_deg_s, step);
+        let direction: Vec<Direction> = self.direction.iter().step_by(step).copied().collect();
+        let passes = find_passes(&direction, &angle_deg);
+        let dwell = direction.iter().filter(|&&d| d == Direction::Dwell).count();
+        ShaftAngle {
+            dwell_fraction: dwell as f64 / direction.len().max(1) as f64,
+            angle_deg,
+            speed_deg_s,
+            direction,
+            passes,
+            ..*self
+        }
+    }
+}
+
 /// Samples at the start of a recording from which the angle noise and the speed that set the
 /// smoothing are estimated; the same for a whole record and for a stream (whose prefix holds
 /// at least this many), so that both smooth alike.
@@ -448,6 +475,8 @@ pub fn process(
 pub struct SmoothedAngleStream {
     half_width: usize,
     sample_rate_hz: f64,
+    /// Only every `step`-th sample's value is given ([`SmoothedAngleStream::with_step`]).
+    step: usize,
     window: crate::stream::OverlapBuffer,
     /// Buffers reused from window to window: prefix sums, first and second smoothing pass.
     prefix: Vec<f64>,
@@ -463,6 +492,7 @@ impl SmoothedAngleStream {
         Self {
             half_width,
             sample_rate_hz,
+            step: 1,
             window: crate::stream::OverlapBuffer::new(core.max(4 * margin), margin),
             prefix: Vec::new(),
             once: Vec::new(),
@@ -470,8 +500,16 @@ impl SmoothedAngleStream {
         }
     }
 
+    /// The same stream giving the values of every `step`-th sample only (from the first; see
+    /// [`ShaftAngle::decimated`]): the smoothing and speed are still those of the full-rate
+    /// record, read at the picked samples. A step of 0 counts as 1.
+    pub fn with_step(mut self, step: usize) -> Self {
+        self.step = step.max(1);
+        self
+    }
+
     /// Takes the next unwrapped angles and appends every (smoothed angle °, speed °/s) that is
-    /// now final to `out`.
+    /// now final to `out` (of every `step`-th sample, [`SmoothedAngleStream::with_step`]).
     pub fn push(&mut self, unwrapped_deg: &[f64], out: &mut Vec<(f64, f64)>) {
         self.window.push(unwrapped_deg);
         self.drain(false, out);
@@ -491,7 +529,12 @@ impl SmoothedAngleStream {
             let smoothed = &self.twice;
             // The speed of the core only, as `centred_speed` computes it over the window.
             let (n, d, fs) = (smoothed.len(), h.max(1), self.sample_rate_hz);
-            out.extend((w.core_offset..w.core_offset + w.core_len).map(|i| {
+            // The core's first picked sample: the first whose stream index is a multiple of
+            // the step.
+            let first = w.start + w.core_offset;
+            let skip = (self.step - first % self.step) % self.step;
+            let core = w.core_offset + skip.min(w.core_len)..w.core_offset + w.core_len;
+            out.extend(core.step_by(self.step).map(|i| {
                 let a = i.saturating_sub(d);
                 let b = (i + d).min(n - 1);
                 let speed = if b == a {
@@ -777,6 +820,59 @@ mod tests {
         for (i, (a, v)) in out.iter().enumerate() {
             assert!((a - whole.angle_deg[i]).abs() < 1e-9, "angle at {i}");
             assert!((v - whole.speed_deg_s[i]).abs() < 1e-6, "speed at {i}");
+        }
+    }
+
+    /// The picked samples (every `step`-th) of the smoothed stream are those of the full
+    /// stream, and [`ShaftAngle::decimated`] picks the same values and finds the passes the
+    /// picked directions make, which a [`PassTracker`] fed the picked samples finds too.
+    #[test]
+    fn picked_samples_are_the_full_streams_every_nth() {
+        let fs = 2000.0;
+        let raw: Vec<f64> = (0..40_001)
+            .map(|i| 300.0 * (i as f64 / fs * 0.4).sin() + 0.01 * ((i * 7919 % 1000) as f64))
+            .collect();
+        let whole = process(&raw, fs, &AngleConfig::default()).unwrap();
+        let h = whole.smoothing_half_width;
+        for step in [1, 3, 8] {
+            let mut s = SmoothedAngleStream::new(h, fs, 500).with_step(step);
+            let mut out = Vec::new();
+            for piece in raw.chunks(2999) {
+                s.push(piece, &mut out);
+            }
+            s.finish(&mut out);
+            let picked = whole.decimated(step);
+            assert_eq!(out.len(), raw.len().div_ceil(step), "step {step}");
+            assert_eq!(picked.angle_deg.len(), out.len());
+            for (j, (a, v)) in out.iter().enumerate() {
+                assert!(
+                    (a - picked.angle_deg[j]).abs() < 1e-9,
+                    "step {step} angle at {j}"
+                );
+                assert!(
+                    (v - picked.speed_deg_s[j]).abs() < 1e-6,
+                    "step {step} speed at {j}"
+                );
+                assert_eq!(picked.direction[j], whole.direction[j * step]);
+            }
+            let mut tracker = PassTracker::new();
+            let mut passes = Vec::new();
+            for (j, (&d, &a)) in picked.direction.iter().zip(&picked.angle_deg).enumerate() {
+                passes.extend(tracker.push(j, d, a).1);
+            }
+            passes.extend(tracker.finish());
+            assert_eq!(passes, picked.passes, "step {step}");
+            assert!(
+                picked.passes.len() >= 3,
+                "step {step}: {}",
+                picked.passes.len()
+            );
+            let dwell = picked
+                .direction
+                .iter()
+                .filter(|&&d| d == Direction::Dwell)
+                .count();
+            assert_eq!(picked.dwell_fraction, dwell as f64 / out.len() as f64);
         }
     }
 

@@ -128,9 +128,9 @@ use ndarray::Array2;
 use realfft::RealFftPlanner;
 use serde::Serialize;
 
-use crate::amplitude::{amplitude, amplitude_in_place, AmplitudeKind};
+use crate::amplitude::{envelope_step, AmplitudeKind};
 use crate::angle::{Direction, ShaftAngle};
-use crate::diagnose::{end_guard_samples, resolve_band, BandChoice};
+use crate::diagnose::{end_guard_samples, mark_end_guards, resolve_band, BandChoice};
 use crate::error::DiagnoseError;
 use crate::filter::{butterworth_bandpass, SosFilter};
 use crate::histogram::{self, HistogramConfig};
@@ -553,6 +553,8 @@ pub fn evidence(p: &PeakAnalysis) -> f64 {
 }
 
 /// Runs band-pass, amplitude, histogram and peak finding in one band and returns the peaks.
+/// The stages after the amplitude read every `step`-th sample of it, as the diagnosis does
+/// ([`crate::amplitude::envelope_step`]).
 pub fn analyse_band(
     accel: &[f64],
     sample_rate_hz: f64,
@@ -560,10 +562,8 @@ pub fn analyse_band(
     stages: &RescoreStages,
     false_alarm_probability: f64,
 ) -> Result<PeakAnalysis, DiagnoseError> {
-    let filter = band_filter(accel, sample_rate_hz, band_hz, stages)?;
-    let amp = amplitude(&filter.filtfilt(accel)?, stages.amplitude);
-    analyse_amplitude(
-        &amp,
+    analyse_band_with(
+        accel,
         sample_rate_hz,
         band_hz,
         stages,
@@ -572,60 +572,50 @@ pub fn analyse_band(
     )
 }
 
-/// The pass-peak chunk length ([`histogram::chunk_len`]) for each end guard, samples: it
-/// depends on the band only through the guard, which is the same for every band above
-/// 1 kHz, so the search counts it once per guard rather than once per band.
-type ChunkLens = [(usize, Result<f64, DiagnoseError>)];
-
-/// The shaft's directions with `guard` samples at each end marked as dwell.
-fn guarded_direction(shaft: &ShaftAngle, guard: usize) -> Vec<Direction> {
-    let n = shaft.direction.len();
-    let mut direction = shaft.direction.clone();
-    direction[..guard].fill(Direction::Dwell);
-    direction[n - guard..].fill(Direction::Dwell);
-    direction
-}
-
-/// [`analyse_band`] in two bands, with the two band-passes run together
-/// ([`SosFilter::filtfilt_pair_into`], the same result as one at a time, faster).
-fn analyse_band_pair(
+/// [`analyse_band`] with the pass-peak chunk lengths counted already.
+fn analyse_band_with(
     accel: &[f64],
     sample_rate_hz: f64,
-    bands_hz: [[f64; 2]; 2],
+    band_hz: [f64; 2],
     stages: &RescoreStages,
     false_alarm_probability: f64,
     chunk_lens: &ChunkLens,
-) -> [Result<PeakAnalysis, DiagnoseError>; 2] {
-    let filters = bands_hz.map(|b| band_filter(accel, sample_rate_hz, b, stages));
-    let one = |k: usize| {
-        analyse_band(
-            accel,
-            sample_rate_hz,
-            bands_hz[k],
-            stages,
-            false_alarm_probability,
-        )
-    };
-    let (Ok(f0), Ok(f1)) = (&filters[0], &filters[1]) else {
-        return [one(0), one(1)];
-    };
-    let mut y0 = vec![0.0; accel.len()];
-    let mut y1 = vec![0.0; accel.len()];
-    if SosFilter::filtfilt_pair_into([f0, f1], [accel, accel], [&mut y0, &mut y1]).is_err() {
-        return [one(0), one(1)];
+) -> Result<PeakAnalysis, DiagnoseError> {
+    let filter = band_filter(accel, sample_rate_hz, band_hz, stages)?;
+    let step = envelope_step(stages.amplitude, band_hz, sample_rate_hz);
+    let amp = crate::spectral::band_amplitude(&filter, accel, stages.amplitude, step)?;
+    analyse_amplitude(
+        &amp,
+        sample_rate_hz,
+        band_hz,
+        stages,
+        false_alarm_probability,
+        chunk_lens,
+    )
+}
+
+/// The pass-peak chunk length ([`histogram::chunk_len`]) of each (end guard, step), samples:
+/// it depends on the band only through these, which many bands share, so the search counts
+/// it once per pair rather than once per band.
+type ChunkLens = [((usize, usize), Result<f64, DiagnoseError>)];
+
+/// The shaft at every `step`-th sample ([`ShaftAngle::decimated`]; the full one for a step
+/// of 1), without the speeds, which the histogram does not read.
+fn picked_shaft(full: &ShaftAngle, step: usize) -> std::borrow::Cow<'_, ShaftAngle> {
+    if step <= 1 {
+        return std::borrow::Cow::Borrowed(full);
     }
-    // Each amplitude over its band-passed signal, so two records, not three, are held.
-    [(y0, 0), (y1, 1)].map(|(mut y, k)| {
-        amplitude_in_place(&mut y, stages.amplitude);
-        analyse_amplitude(
-            &y,
-            sample_rate_hz,
-            bands_hz[k],
-            stages,
-            false_alarm_probability,
-            chunk_lens,
-        )
-    })
+    let mut shaft = full.decimated(step);
+    shaft.speed_deg_s = Vec::new();
+    std::borrow::Cow::Owned(shaft)
+}
+
+/// The directions of `shaft` (picked every `step`-th sample of a record of `len`) with the
+/// picked samples within `guard` of either end marked as dwell.
+fn guarded_direction(shaft: &ShaftAngle, step: usize, guard: usize, len: usize) -> Vec<Direction> {
+    let mut direction = shaft.direction.clone();
+    mark_end_guards(&mut direction, step, guard, len);
+    direction
 }
 
 /// The band-pass of one band, checked against the record's length and the shaft's.
@@ -652,7 +642,8 @@ fn band_filter(
     Ok(filter)
 }
 
-/// Histogram and peak finding of the amplitude `amp` of a signal band-passed to `band_hz`.
+/// Histogram and peak finding of the amplitude `amp` of a signal band-passed to `band_hz`,
+/// at every `step`-th sample of the record ([`crate::amplitude::envelope_step`]).
 fn analyse_amplitude(
     amp: &[f64],
     sample_rate_hz: f64,
@@ -661,12 +652,13 @@ fn analyse_amplitude(
     false_alarm_probability: f64,
     chunk_lens: &ChunkLens,
 ) -> Result<PeakAnalysis, DiagnoseError> {
-    let shaft = stages.shaft;
-    let n = shaft.direction.len();
+    let n = stages.shaft.direction.len();
+    let step = envelope_step(stages.amplitude, band_hz, sample_rate_hz);
     let guard = end_guard_samples(band_hz[0], sample_rate_hz, n);
-    let direction = guarded_direction(shaft, guard);
-    let chunk_len = match chunk_lens.iter().find(|(g, _)| *g == guard) {
-        Some((_, chunk_len)) => chunk_len.clone()?,
+    let shaft = picked_shaft(stages.shaft, step);
+    let direction = guarded_direction(&shaft, step, guard, n);
+    let chunk_len = match chunk_lens.iter().find(|(k, _)| *k == (guard, step)) {
+        Some((_, len)) => len.clone()?,
         None => histogram::chunk_len(
             &shaft.angle_deg,
             &direction,
@@ -688,7 +680,7 @@ fn analyse_amplitude(
         stages.amplitude,
         chunk_len,
         band_hz,
-        sample_rate_hz,
+        sample_rate_hz / step as f64,
     );
     Ok(peaks::find(&hist, &cfg))
 }
@@ -879,52 +871,41 @@ pub fn select_band(
     // same on any number of cores.
     let threads = crate::parallel::threads();
     let n = stages.shaft.direction.len();
-    let mut guards: Vec<usize> = picked
+    let mut keys: Vec<(usize, usize)> = picked
         .iter()
-        .map(|&i| end_guard_samples(candidates[i].lo_hz, sample_rate_hz, n))
+        .map(|&i| {
+            let band = [candidates[i].lo_hz, candidates[i].hi_hz];
+            (
+                end_guard_samples(band[0], sample_rate_hz, n),
+                envelope_step(stages.amplitude, band, sample_rate_hz),
+            )
+        })
         .collect();
-    guards.sort_unstable();
-    guards.dedup();
+    keys.sort_unstable();
+    keys.dedup();
     // Only where the shaft's record matches the signal (else every band fails alike).
-    let chunk_lens: Vec<(usize, Result<f64, DiagnoseError>)> = if n == accel.len() {
-        let lens = crate::parallel::map(&guards, threads, |&g| {
+    let chunk_lens: Vec<((usize, usize), Result<f64, DiagnoseError>)> = if n == accel.len() {
+        let lens = crate::parallel::map(&keys, threads, |&(guard, step)| {
+            let shaft = picked_shaft(stages.shaft, step);
+            let direction = guarded_direction(&shaft, step, guard, n);
             histogram::chunk_len(
-                &stages.shaft.angle_deg,
-                &guarded_direction(stages.shaft, g),
-                &stages.shaft.passes,
+                &shaft.angle_deg,
+                &direction,
+                &shaft.passes,
                 stages.histogram,
             )
         });
-        guards.into_iter().zip(lens).collect()
+        keys.into_iter().zip(lens).collect()
     } else {
         Vec::new()
     };
-    let pairs: Vec<&[usize]> = picked.chunks(2).collect();
     let band = |i: usize| [candidates[i].lo_hz, candidates[i].hi_hz];
-    let results = crate::parallel::map(&pairs, threads, |pair| match **pair {
-        [i, j] => {
-            let [a, b] = analyse_band_pair(
-                accel,
-                sample_rate_hz,
-                [band(i), band(j)],
-                stages,
-                alpha,
-                &chunk_lens,
-            );
-            vec![(i, a), (j, b)]
-        }
-        _ => pair
-            .iter()
-            .map(|&i| {
-                (
-                    i,
-                    analyse_band(accel, sample_rate_hz, band(i), stages, alpha),
-                )
-            })
-            .collect(),
+    let results = crate::parallel::map(&picked, threads, |&i| {
+        let r = analyse_band_with(accel, sample_rate_hz, band(i), stages, alpha, &chunk_lens);
+        (i, r)
     });
     let mut last_error = None;
-    for (i, r) in results.into_iter().flatten() {
+    for (i, r) in results {
         match r {
             Ok(p) => candidates[i].evidence = Some(evidence(&p)),
             Err(e) => last_error = Some(e),

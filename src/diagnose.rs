@@ -46,7 +46,7 @@
 
 use serde::Serialize;
 
-use crate::amplitude::{amplitude, AmplitudeKind};
+use crate::amplitude::{envelope_step, AmplitudeKind};
 use crate::angle::{self, AngleConfig, Direction, Pass};
 use crate::band::{select_band, BandSearchConfig, BandSelection, RescoreStages};
 use crate::bearing::{BearingGeometry, CharacteristicAngles, Orders};
@@ -227,6 +227,18 @@ pub fn end_guard_samples(lo_hz: f64, sample_rate_hz: f64, len: usize) -> usize {
     ((0.01f64.max(10.0 / lo_hz) * sample_rate_hz) as usize).min(len / 4)
 }
 
+/// Marks as dwell the picked samples (every `step`-th of a record of `len` samples; one
+/// direction each in `direction`) that lie within `guard` samples of either end of the record.
+pub(crate) fn mark_end_guards(direction: &mut [Direction], step: usize, guard: usize, len: usize) {
+    let step = step.max(1);
+    for (j, d) in direction.iter_mut().enumerate() {
+        let i = j * step;
+        if i < guard || i + guard >= len {
+            *d = Direction::Dwell;
+        }
+    }
+}
+
 /// Resolves the band, checking it against the sample rate. [`BandChoice::Auto`] needs the
 /// recording; here it resolves to the wide band, which the search always re-scores.
 pub fn resolve_band(
@@ -367,22 +379,28 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
     }
 
     // Angle first: it fails fast on a shaft that never moved.
-    let mut shaft = angle::process(&rec.shaft_angle_deg, rec.sample_rate_hz, &cfg.angle)?;
+    let shaft = angle::process(&rec.shaft_angle_deg, rec.sample_rate_hz, &cfg.angle)?;
     let mut peak_cfg = peak_config(cfg);
     let (band_hz, band_source, band_selection) =
         choose_band(&rec.accel, rec.sample_rate_hz, &shaft, cfg, &mut peak_cfg)?;
     let filter =
         butterworth_bandpass(cfg.filter_order, band_hz[0], band_hz[1], rec.sample_rate_hz)?;
 
+    // The stages after the envelope read every `step`-th sample of it (see
+    // `amplitude::envelope_step`), and of the shaft angle.
+    let step = envelope_step(cfg.amplitude, band_hz, rec.sample_rate_hz);
     let guard = end_guard_samples(band_hz[0], rec.sample_rate_hz, rec.len());
-    let n = shaft.direction.len();
-    shaft.direction[..guard].fill(Direction::Dwell);
-    shaft.direction[n - guard..].fill(Direction::Dwell);
+    let mut shaft = if step > 1 {
+        shaft.decimated(step)
+    } else {
+        shaft
+    };
+    mark_end_guards(&mut shaft.direction, step, guard, rec.len());
     let threads = crate::parallel::threads();
     // The pass-peak chunk length needs no amplitude: it is counted while the filter runs.
     let (amp, chunk_len) = crate::parallel::join(
         threads,
-        || band_amplitude(&filter, &rec.accel, cfg.amplitude),
+        || band_amplitude(&filter, &rec.accel, cfg.amplitude, step),
         || {
             histogram::chunk_len(
                 &shaft.angle_deg,
@@ -394,8 +412,12 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
     );
     let amp = amp?;
     let chunk_len = chunk_len?;
-    peak_cfg.independent_per_term =
-        pass_peak_independence(cfg.amplitude, chunk_len, band_hz, rec.sample_rate_hz);
+    peak_cfg.independent_per_term = pass_peak_independence(
+        cfg.amplitude,
+        chunk_len,
+        band_hz,
+        rec.sample_rate_hz / step as f64,
+    );
     // The histogram, and the per-pass and order accumulators, read the same samples.
     let (hist, accumulators) = crate::parallel::join(
         threads,
@@ -439,12 +461,10 @@ pub fn diagnose(rec: &Recording, cfg: &DiagnoseConfig) -> Result<Diagnosis, Diag
     ))
 }
 
-/// The amplitude of a record band-passed by `filter`, the DSP of [`diagnose`] before the
-/// histogram: the record's two halves filtered together
-/// ([`SosFilter::filtfilt_halves_into`], whole-record `filtfilt` to about 10⁻¹⁰ of the
-/// signal's scale, twice as fast), then the amplitude, the envelope's blocks shared out over
-/// the cores ([`crate::amplitude::EnvelopeDetector::envelope_into_threads`], the same bits as
-/// on one).
+/// The amplitude of a record band-passed by `filter` at every `step`-th sample
+/// ([`crate::amplitude::envelope_step`]), the DSP of [`diagnose`] before the histogram: the
+/// zero-phase band-pass and the amplitude in one block FFT ([`crate::spectral`]), as the
+/// stream computes it.
 ///
 /// # Errors
 ///
@@ -453,23 +473,23 @@ pub fn band_amplitude(
     filter: &SosFilter,
     accel: &[f64],
     kind: AmplitudeKind,
+    step: usize,
 ) -> Result<Vec<f64>, DiagnoseError> {
-    let mut y = vec![0.0; accel.len()];
-    filter.filtfilt_halves_into(accel, &mut y)?;
-    Ok(match kind {
-        AmplitudeKind::Abs => {
-            y.iter_mut().for_each(|v| *v = v.abs());
-            y
-        }
-        AmplitudeKind::Envelope => amplitude(&y, kind),
-    })
+    if accel.len() < filter.min_len() {
+        return Err(DiagnoseError::TooShort {
+            samples: accel.len(),
+            needed: filter.min_len(),
+        });
+    }
+    crate::spectral::band_amplitude(filter, accel, kind, step)
 }
 
 /// The filter + amplitude + histogram stage of [`diagnose`], on both cores:
-/// [`band_amplitude`], with the pass-peak chunk length ([`histogram::chunk_len`]) counted
-/// beside the filter, then the histogram. `shaft` has its end guards marked as dwell already.
-/// ([`diagnose`] runs the same pieces, with the consistency and order accumulators beside
-/// the histogram.)
+/// [`band_amplitude`] at every `step`-th sample, with the pass-peak chunk length
+/// ([`histogram::chunk_len`]) counted beside the filter, then the histogram. `shaft` holds the
+/// picked samples ([`angle::ShaftAngle::decimated`] by `step`) with the end guards marked as
+/// dwell already. ([`diagnose`] runs the same pieces, with the consistency and order
+/// accumulators beside the histogram.)
 ///
 /// # Errors
 ///
@@ -480,10 +500,11 @@ pub fn band_histogram(
     shaft: &angle::ShaftAngle,
     kind: AmplitudeKind,
     cfg: &HistogramConfig,
+    step: usize,
 ) -> Result<AngleHistogram, DiagnoseError> {
     let (amp, chunk_len) = crate::parallel::join(
         crate::parallel::threads(),
-        || band_amplitude(filter, accel, kind),
+        || band_amplitude(filter, accel, kind, step),
         || histogram::chunk_len(&shaft.angle_deg, &shaft.direction, &shaft.passes, cfg),
     );
     histogram::build_with_chunk_len(
@@ -1137,12 +1158,14 @@ mod tests {
         assert!(p.direction_spread_deg > 7.0 && p.direction_spread_deg <= p.merge_deg);
     }
 
-    /// The two-core stage ([`band_histogram`]: the halves filtered as a pair, the envelope's
-    /// blocks on two threads, the chunk length beside the filter) against the one-thread
-    /// stage (whole-record `filtfilt`, [`amplitude`], [`histogram::build`]): the same sample
-    /// counts and passes per band, and means within 10⁻⁹ of the largest.
+    /// The stage as [`diagnose`] runs it ([`band_histogram`]: band-pass and amplitude in one
+    /// block FFT, [`crate::spectral`], the chunk length beside it) against the time-domain
+    /// stage it replaced (whole-record `filtfilt`, [`crate::amplitude::amplitude`] in
+    /// tapered blocks, every `step`-th sample, [`histogram::build`]): the same sample counts
+    /// and passes per band, and means within 10⁻⁵ of the largest (the tapered blocks' own
+    /// error near a strong hit; the spectral tests bound the new path's at 10⁻⁹).
     #[test]
-    fn band_histogram_on_two_cores_equals_the_one_thread_stage() {
+    fn band_histogram_matches_the_time_domain_stage() {
         let synth = SynthConfig {
             profile: MotionProfile::Trapezoidal {
                 speed_rpm: 6.0,
@@ -1157,13 +1180,18 @@ mod tests {
         };
         let rec = generate(&synth).unwrap().recording;
         let fs = rec.sample_rate_hz;
-        let mut shaft = angle::process(&rec.shaft_angle_deg, fs, &AngleConfig::default()).unwrap();
+        let full = angle::process(&rec.shaft_angle_deg, fs, &AngleConfig::default()).unwrap();
         let guard = end_guard_samples(2000.0, fs, rec.len());
-        let n = shaft.direction.len();
-        shaft.direction[..guard].fill(Direction::Dwell);
-        shaft.direction[n - guard..].fill(Direction::Dwell);
         let filter = butterworth_bandpass(4, 2000.0, 4000.0, fs).unwrap();
-        for kind in [AmplitudeKind::Envelope, AmplitudeKind::Abs] {
+        // Every sample, and every 8th (a narrower band's step): the picked stage against the
+        // full-rate amplitude picked afterwards.
+        for (kind, step) in [
+            (AmplitudeKind::Envelope, 1),
+            (AmplitudeKind::Abs, 1),
+            (AmplitudeKind::Envelope, 8),
+        ] {
+            let mut shaft = full.decimated(step);
+            mark_end_guards(&mut shaft.direction, step, guard, rec.len());
             for cfg in [
                 HistogramConfig::default(),
                 HistogramConfig {
@@ -1171,7 +1199,10 @@ mod tests {
                     ..HistogramConfig::default()
                 },
             ] {
-                let amp = amplitude(&filter.filtfilt(&rec.accel).unwrap(), kind);
+                let amp = crate::amplitude::every_nth(
+                    &crate::amplitude::amplitude(&filter.filtfilt(&rec.accel).unwrap(), kind),
+                    step,
+                );
                 let one = histogram::build(
                     &shaft.angle_deg,
                     &amp,
@@ -1180,7 +1211,7 @@ mod tests {
                     &cfg,
                 )
                 .unwrap();
-                let two = band_histogram(&filter, &rec.accel, &shaft, kind, &cfg).unwrap();
+                let two = band_histogram(&filter, &rec.accel, &shaft, kind, &cfg, step).unwrap();
                 assert_eq!(two.counts, one.counts, "{kind:?} {cfg:?}");
                 assert_eq!(two.passes, one.passes, "{kind:?} {cfg:?}");
                 let peak = one.mean.iter().fold(0.0f64, |m, v| m.max(*v));
@@ -1189,7 +1220,7 @@ mod tests {
                     .iter()
                     .zip(&one.mean)
                     .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                assert!(err <= 1e-9 * peak, "{kind:?} {cfg:?}: {err:e} of {peak}");
+                assert!(err <= 1e-5 * peak, "{kind:?} {cfg:?}: {err:e} of {peak}");
             }
         }
     }

@@ -49,8 +49,9 @@
 //! step compiles to two-wide vector instructions, with the same operations in the same order
 //! as the `biquad` step (results identical, tested). `benches/filter.rs` on the loaded 2-core
 //! machine (load 6–7): order 4, 92 M samples/s for the pair against 57 M/s for one
-//! `filtfilt`. The zero-phase stream filters its overlapped windows in pairs, and the band
-//! search its candidate bands.
+//! `filtfilt`. The zero-phase stream filters its overlapped windows in pairs. The diagnosis
+//! itself applies the same zero-phase response in the frequency domain ([`crate::spectral`]),
+//! which is tested against these time-domain filters.
 //!
 //! # Zero-phase filtering
 //!

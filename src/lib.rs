@@ -24,6 +24,7 @@ pub mod recording;
 pub mod report;
 pub mod severity;
 pub mod sim;
+pub mod spectral;
 pub mod stream;
 pub mod synth;
 

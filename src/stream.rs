@@ -18,15 +18,16 @@
 //!    larger prefix (or a fixed `--band`, which still needs motion in the prefix for the dwell
 //!    threshold).
 //! 2. **The stream.** Every sample, the prefix first, then flows through:
-//!    - the band-pass, zero-phase in overlapped chunks ([`crate::filter::ZeroPhaseStream`],
-//!      overlap from the filter's slowest pole);
-//!    - the amplitude, in the envelope detector's own blocks
-//!      ([`crate::amplitude::AmplitudeStream`]);
+//!    - the zero-phase band-pass and the amplitude in one block FFT, overlapped by the
+//!      filter's kernel, giving the amplitude of every `step`-th sample only
+//!      ([`crate::spectral::BandAmplitudeStream`], [`crate::amplitude::envelope_step`]);
 //!    - the angle: unwrapping with carried state ([`crate::angle::Unwrapper`], applied as the
 //!      samples arrive), smoothing and speed in overlapped windows
 //!      ([`crate::angle::SmoothedAngleStream`]), direction against the dwell threshold, pass
 //!      segmentation ([`crate::angle::PassTracker`]);
-//!    - the end guards, and the histogram ([`crate::histogram::HistogramAccumulator`]).
+//!    - the end guards, and the histogram ([`crate::histogram::HistogramAccumulator`]),
+//!      over the picked samples (as the in-memory diagnosis reads them,
+//!      [`crate::angle::ShaftAngle::decimated`]).
 //!
 //!    The band-pass and envelope run on the caller's thread; the angle smoothing, direction,
 //!    passes and the accumulators on a second thread ([`StreamConfig::threads`]), fed the
@@ -70,19 +71,20 @@
 
 use std::sync::mpsc;
 
-use crate::amplitude::AmplitudeStream;
+use crate::amplitude::envelope_step;
 use crate::angle::{self, classify, Direction, PassTracker, SmoothedAngleStream, Unwrapper};
 use crate::consistency::ConsistencyAccumulator;
 use crate::diagnose::{
-    check_settings, choose_band, conclude, end_guard_samples, order_accumulator,
+    check_settings, choose_band, conclude, end_guard_samples, mark_end_guards, order_accumulator,
     pass_peak_independence, peak_config, resolve_band, BandOutcome, DiagnoseConfig, Diagnosis,
     MotionStats,
 };
 use crate::error::DiagnoseError;
-use crate::filter::{butterworth_bandpass, ZeroPhaseStream};
+use crate::filter::butterworth_bandpass;
 use crate::histogram::{median_samples_per_band_pass, HistogramAccumulator};
 use crate::order::OrderAccumulator;
 use crate::peaks::PeakConfig;
+use crate::spectral::BandAmplitudeStream;
 
 /// Settings of the streaming diagnosis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -278,9 +280,8 @@ struct Running {
 /// to chunk, so they run ahead of the [`Sink`], on another core (see
 /// [`StreamDiagnoser::feed`]).
 struct Upstream {
-    filter: ZeroPhaseStream,
-    amplitude: AmplitudeStream,
-    filtered: Vec<f64>,
+    /// Band-pass and amplitude of the picked samples in one ([`BandAmplitudeStream`]).
+    band: BandAmplitudeStream,
     /// The output of the last run, for the sink.
     amp_new: Vec<f64>,
 }
@@ -307,11 +308,11 @@ enum SinkRunner {
     },
 }
 
-/// Batches that may wait for the sink thread. The zero-phase filter gives its output in
-/// bursts of two chunks (2¹⁹ samples by default), so the signal stages must be able to run
-/// a whole burst ahead of the sink for the two to overlap: with the CLI's pushes of 2¹⁶
-/// samples, eight batches. A batch holds at most one chunk of angles (larger pushes are
-/// split), so the queue holds at most eight chunks of angles and one burst of amplitudes.
+/// Batches that may wait for the sink thread. The band-pass gives its output a block at a
+/// time (up to 2¹⁶ samples, often fewer picked ones), so the signal stages can run a few
+/// pushes ahead of the sink for the two to overlap. A batch holds at most one chunk of angles
+/// (larger pushes are split), so the queue holds at most eight chunks of angles and their
+/// amplitudes.
 const SINK_QUEUE_BATCHES: usize = 8;
 
 impl SinkRunner {
@@ -391,19 +392,13 @@ impl SinkRunner {
 
 impl Upstream {
     /// Runs the stages on the next samples (`eof`: the stream has ended, and they are empty).
-    fn run(&mut self, accel: &[f64], eof: bool) -> Result<(), DiagnoseError> {
-        self.filtered.clear();
+    fn run(&mut self, accel: &[f64], eof: bool) {
         self.amp_new.clear();
         if eof {
-            self.filter.finish(&mut self.filtered)?;
+            self.band.finish(&mut self.amp_new);
         } else {
-            self.filter.push(accel, &mut self.filtered)?;
+            self.band.push(accel, &mut self.amp_new);
         }
-        self.amplitude.push(&self.filtered, &mut self.amp_new);
-        if eof {
-            self.amplitude.finish(&mut self.amp_new);
-        }
-        Ok(())
     }
 }
 
@@ -428,10 +423,15 @@ struct Sink {
     /// is known).
     guard_start: usize,
     guard_end_max: usize,
-    /// Amplitudes and (smoothed angle, speed) from sample `next` on, waiting for each other.
+    /// Every how many samples one is read ([`crate::amplitude::envelope_step`]): the sink
+    /// sees the picked samples only, and counts them.
+    step: usize,
+    /// Amplitudes and (smoothed angle, speed) from picked sample `next` on, waiting for each
+    /// other.
     amp_out: Vec<f64>,
     angle_out: Vec<(f64, f64)>,
-    /// Index of the next sample to go into the histogram.
+    /// Index of the next picked sample to go into the histogram (its stream index is `step`
+    /// times this).
     next: usize,
     dwell: usize,
     range: [f64; 2],
@@ -578,7 +578,7 @@ impl StreamDiagnoser {
             passes_by_direction: run.by_direction,
             travel_deg: run.travel_deg,
             wraps: self.unwrap.wraps(),
-            dwell_fraction: run.dwell as f64 / n as f64,
+            dwell_fraction: run.dwell as f64 / n.div_ceil(run.step).max(1) as f64,
         };
         let hist = run.histogram.finish()?;
         Ok(conclude(
@@ -608,39 +608,39 @@ impl StreamDiagnoser {
         let n_known = self.prefix_accel.len();
         let guard_start = end_guard_samples(band_hz[0], fs, n_known);
         let guard_end_max = end_guard_samples(band_hz[0], fs, usize::MAX);
-        let mut direction = shaft.direction.clone();
-        let np = direction.len();
-        direction[..guard_start.min(np)].fill(Direction::Dwell);
-        if eof {
-            direction[np - guard_start.min(np)..].fill(Direction::Dwell);
-        }
+        let step = envelope_step(cfg.amplitude, band_hz, fs);
+        // The picked samples of the prefix, as the sink will see them.
+        let picked = shaft.decimated(step);
+        let mut direction = picked.direction.clone();
+        // Before the end the record's length is unknown: only the start's guard is marked.
+        let len = if eof { n_known } else { usize::MAX };
+        mark_end_guards(&mut direction, step, guard_start, len);
         let chunk_len = if cfg.histogram.statistic == crate::histogram::BandStatistic::PassPeak {
             median_samples_per_band_pass(
-                &shaft.angle_deg,
+                &picked.angle_deg,
                 &direction,
-                &shaft.passes,
+                &picked.passes,
                 cfg.histogram.bin_width_deg,
             )?
         } else {
             1.0
         };
+        drop(picked);
         peak_cfg.independent_per_term =
-            pass_peak_independence(cfg.amplitude, chunk_len, band_hz, fs);
+            pass_peak_independence(cfg.amplitude, chunk_len, band_hz, fs / step as f64);
         // The prefix's smoothing: the noise that sets it is estimated on the same first
         // samples as for a whole record (`angle::NOISE_ESTIMATE_SAMPLES`).
         let half_width = shaft.smoothing_half_width;
         let core = self.stream.chunk_samples;
         self.running = Some(Running {
             upstream: Upstream {
-                filter: ZeroPhaseStream::new(filter, core),
-                amplitude: AmplitudeStream::new(cfg.amplitude),
-                filtered: Vec::new(),
+                band: BandAmplitudeStream::new(&filter, cfg.amplitude, step)?,
                 amp_new: Vec::new(),
             },
             spare: Batch::default(),
             sink: SinkRunner::new(
                 Sink {
-                    angle: SmoothedAngleStream::new(half_width, fs, core),
+                    angle: SmoothedAngleStream::new(half_width, fs, core).with_step(step),
                     threshold_deg_s: shaft.dwell_threshold_deg_s,
                     passes: PassTracker::new(),
                     histogram: HistogramAccumulator::new(&cfg.histogram, chunk_len)?,
@@ -654,6 +654,7 @@ impl StreamDiagnoser {
                     peak_cfg,
                     guard_start,
                     guard_end_max,
+                    step,
                     amp_out: Vec::new(),
                     angle_out: Vec::new(),
                     moving: (Vec::new(), Vec::new(), Vec::new()),
@@ -697,7 +698,7 @@ impl StreamDiagnoser {
         for k in 0..pieces {
             let (a, b) = (k * step, ((k + 1) * step).min(accel.len()));
             let last = k + 1 == pieces;
-            run.upstream.run(&accel[a..b], eof && last)?;
+            run.upstream.run(&accel[a..b], eof && last);
             let mut batch = std::mem::take(&mut run.spare);
             std::mem::swap(&mut batch.amps, &mut run.upstream.amp_new);
             batch.unwrapped.clear();
@@ -750,7 +751,9 @@ impl Sink {
             )
         };
         let ready = self.amp_out.len().min(self.angle_out.len());
-        let count = ready.min(limit.saturating_sub(self.next));
+        // Picked samples before `limit`: those of stream index below it.
+        let step = self.step;
+        let count = ready.min(limit.div_ceil(step).saturating_sub(self.next));
         let amps = std::mem::take(&mut self.amp_out);
         let angles = std::mem::take(&mut self.angle_out);
         // The per-sample counters in locals (written back below), so that they stay in
@@ -770,7 +773,8 @@ impl Sink {
                 continue;
             }
             // Before the end, `limit` keeps every sample clear of the last guard.
-            if i < self.guard_start || (eof && i + guard_end >= n_total) {
+            let at = i * step;
+            if at < self.guard_start || (eof && at + guard_end >= n_total) {
                 continue;
             }
             range[0] = range[0].min(angle_deg);
