@@ -60,7 +60,7 @@
 //! assert!(env[2000..10_000].iter().all(|e| (e - 2.0).abs() < 1e-6));
 //! ```
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use realfft::{RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex;
@@ -80,6 +80,22 @@ const MAX_KERNEL: usize = 1 << 21;
 
 /// Relative response below which a bin is left out of the fold.
 const BIN_FLOOR: f64 = 1e-16;
+
+/// The FFT plans of a block of `len` samples and of its folded inverse of `folded` bins,
+/// planned once per process: the band search builds a stream for every band it re-scores,
+/// and planning (the twiddle factors) would cost as much as the blocks of a short record.
+fn plans(len: usize, folded: usize) -> (Arc<dyn RealToComplex<f64>>, Arc<dyn rustfft::Fft<f64>>) {
+    type Planners = (RealFftPlanner<f64>, rustfft::FftPlanner<f64>);
+    static PLANNERS: OnceLock<Mutex<Planners>> = OnceLock::new();
+    let planners =
+        PLANNERS.get_or_init(|| Mutex::new((RealFftPlanner::new(), rustfft::FftPlanner::new())));
+    // A poisoned lock only means another thread panicked while planning; the planners'
+    // caches are still valid.
+    let mut guard = planners.lock().unwrap_or_else(|e| e.into_inner());
+    let forward = guard.0.plan_fft_forward(len);
+    let inverse = guard.1.plan_fft_inverse(folded);
+    (forward, inverse)
+}
 
 /// The band-passed amplitude of a stream at every `step`-th sample (see the module docs).
 /// Push samples, then finish; the output of the picked samples (stream indices that are
@@ -173,8 +189,7 @@ impl BandAmplitudeStream {
         let first = full.iter().position(|&g| g > floor).unwrap_or(0);
         let last = full.iter().rposition(|&g| g > floor).unwrap_or(0);
         let gain = full[first..=last.max(first)].to_vec();
-        let forward = RealFftPlanner::<f64>::new().plan_fft_forward(block_len);
-        let inverse = rustfft::FftPlanner::<f64>::new().plan_fft_inverse(block_len / step);
+        let (forward, inverse) = plans(block_len, block_len / step);
         Ok(Self {
             kind,
             step,
