@@ -196,24 +196,6 @@ pub fn amplitude(x: &[f64], kind: AmplitudeKind) -> Vec<f64> {
     }
 }
 
-/// [`amplitude`] written over its input, bit for bit the same values, without a second
-/// record-long buffer (the band search holds two band-passed records at once).
-pub fn amplitude_in_place(x: &mut [f64], kind: AmplitudeKind) {
-    match kind {
-        AmplitudeKind::Abs => x.iter_mut().for_each(|v| *v = v.abs()),
-        AmplitudeKind::Envelope => {
-            if x.len() <= EnvelopeConfig::default().block_len {
-                let out = envelope(x);
-                x.copy_from_slice(&out);
-                return;
-            }
-            EnvelopeDetector::new(EnvelopeConfig::default())
-                .expect("the default envelope configuration is valid")
-                .envelope_in_place(x);
-        }
-    }
-}
-
 /// Block settings of the Hilbert envelope.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EnvelopeConfig {
@@ -279,8 +261,8 @@ impl fmt::Debug for EnvelopeDetector {
 
 impl EnvelopeDetector {
     /// Tapers the loaded block's interior edges (`left`, `right`: the block has context on
-    /// that side) and puts its Hilbert transform into `transformed`. Shared by the in-memory
-    /// and the streamed envelope, so both treat a block alike.
+    /// that side) and puts its Hilbert transform into `transformed`. Shared by the one-thread
+    /// and the two-thread envelope, so both treat a block alike.
     fn taper_and_transform(&mut self, left: bool, right: bool) {
         if left {
             for (b, w) in self.block.iter_mut().zip(&self.ramp) {
@@ -359,58 +341,6 @@ impl EnvelopeDetector {
         self.hilbert_into(x, out)?;
         magnitude_in_place(x, out);
         Ok(())
-    }
-
-    /// [`EnvelopeDetector::envelope_into`] written over `x`: the same blocks and arithmetic,
-    /// with the original samples a later block still needs kept aside (one block's worth).
-    fn envelope_in_place(&mut self, x: &mut [f64]) {
-        let n = x.len();
-        let block_len = self.config.block_len;
-        if n <= block_len {
-            let mut out = vec![0.0; n];
-            hilbert_whole(x, &mut out);
-            magnitude_in_place(x, &mut out);
-            x.copy_from_slice(&out);
-            return;
-        }
-        let margin = self.config.overlap;
-        let mean = x.iter().sum::<f64>() / n as f64;
-        // Original samples [saved_start, written), already overwritten in `x`: exactly those
-        // the next block reaches back to (`margin` of them, or up to a block for the last
-        // block, shifted left to end on the last sample).
-        let mut saved: Vec<f64> = Vec::with_capacity(block_len);
-        let mut next_saved: Vec<f64> = Vec::with_capacity(block_len);
-        let mut saved_start = 0;
-        let mut written = 0;
-        while written < n {
-            let start = written.saturating_sub(margin).min(n - block_len);
-            let end = start + block_len;
-            let keep_end = if end < n { end - margin } else { n };
-            let (old, new) = self.block.split_at_mut(written - start);
-            for (b, &v) in old.iter_mut().zip(&saved[start - saved_start..]) {
-                *b = v - mean;
-            }
-            for (b, &v) in new.iter_mut().zip(&x[written..end]) {
-                *b = v - mean;
-            }
-            self.taper_and_transform(start > 0, end < n);
-            // Keep the originals the next block needs, then overwrite.
-            let next_start = keep_end.saturating_sub(margin).min(n - block_len);
-            next_saved.clear();
-            if next_start < written {
-                next_saved.extend_from_slice(&saved[next_start - saved_start..]);
-            }
-            next_saved.extend_from_slice(&x[next_start.max(written)..keep_end]);
-            for (v, &h) in x[written..keep_end]
-                .iter_mut()
-                .zip(&self.transformed[written - start..keep_end - start])
-            {
-                *v = (*v * *v + h * h).sqrt();
-            }
-            std::mem::swap(&mut saved, &mut next_saved);
-            saved_start = next_start;
-            written = keep_end;
-        }
     }
 
     /// A detector with this one's FFT plans and taper, and buffers of its own.
@@ -537,142 +467,6 @@ impl EnvelopeDetector {
             written = keep_end;
         }
         Ok(())
-    }
-}
-
-/// The amplitude of a stream, in bounded memory, with the blocks of [`EnvelopeDetector`].
-///
-/// The envelope is computed block by block exactly as [`EnvelopeDetector`] does it over a
-/// whole record (same blocks, taper and overlap; the last block shifted to end on the last
-/// sample; a stream of at most one block in one FFT), except that the record's mean is not
-/// known in advance and is taken as zero: the input is band-passed, so its mean is tiny, and
-/// the difference is far below the tolerance of the streaming test (10⁻⁶ of full scale). At
-/// most two blocks of samples are held.
-pub struct AmplitudeStream {
-    kind: AmplitudeKind,
-    detector: Option<EnvelopeDetector>,
-    /// Samples from `buf_start` on.
-    buf: Vec<f64>,
-    buf_start: usize,
-    /// Samples whose amplitude has been emitted.
-    written: usize,
-}
-
-impl fmt::Debug for AmplitudeStream {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("AmplitudeStream")
-            .field("kind", &self.kind)
-            .field("written", &self.written)
-            .finish_non_exhaustive()
-    }
-}
-
-impl AmplitudeStream {
-    /// A stream of amplitude `kind`, with the default [`EnvelopeConfig`].
-    pub fn new(kind: AmplitudeKind) -> Self {
-        let detector = match kind {
-            AmplitudeKind::Abs => None,
-            AmplitudeKind::Envelope => Some(
-                EnvelopeDetector::new(EnvelopeConfig::default())
-                    .expect("the default envelope configuration is valid"),
-            ),
-        };
-        Self {
-            kind,
-            detector,
-            buf: Vec::new(),
-            buf_start: 0,
-            written: 0,
-        }
-    }
-
-    /// Takes the next samples and appends every amplitude that is now final to `out`.
-    pub fn push(&mut self, x: &[f64], out: &mut Vec<f64>) {
-        let Some(det) = self.detector.as_mut() else {
-            out.extend(x.iter().map(|v| v.abs()));
-            self.written += x.len();
-            return;
-        };
-        self.buf.extend_from_slice(x);
-        let block_len = det.config.block_len;
-        let margin = det.config.overlap;
-        loop {
-            let total = self.buf_start + self.buf.len();
-            let start = self.written.saturating_sub(margin);
-            let end = start + block_len;
-            // Only a block with a sample after it is surely not the last one.
-            if end >= total {
-                break;
-            }
-            let keep_end = end - margin;
-            Self::block(
-                det,
-                &self.buf[start - self.buf_start..end - self.buf_start],
-                start > 0,
-                true,
-            );
-            out.extend(
-                self.buf[self.written - self.buf_start..keep_end - self.buf_start]
-                    .iter()
-                    .zip(&det.transformed[self.written - start..keep_end - start])
-                    .map(|(&v, &h)| (v * v + h * h).sqrt()),
-            );
-            self.written = keep_end;
-        }
-        // Keep what the next block, or a last block shifted to end on the last sample, needs.
-        let total = self.buf_start + self.buf.len();
-        let keep_from = self
-            .written
-            .saturating_sub(margin)
-            .min(total.saturating_sub(block_len));
-        if keep_from > self.buf_start + block_len {
-            self.buf.drain(..keep_from - self.buf_start);
-            self.buf_start = keep_from;
-        }
-    }
-
-    /// Ends the stream and appends the remaining amplitudes to `out`.
-    pub fn finish(&mut self, out: &mut Vec<f64>) {
-        let Some(det) = self.detector.as_mut() else {
-            return;
-        };
-        let n = self.buf_start + self.buf.len();
-        let block_len = det.config.block_len;
-        let margin = det.config.overlap;
-        if n <= block_len {
-            // As the whole-record detector: one FFT of the record's own length.
-            let mut h = vec![0.0; self.buf.len()];
-            hilbert_whole(&self.buf, &mut h);
-            magnitude_in_place(&self.buf, &mut h);
-            out.extend_from_slice(&h);
-            self.written = n;
-            return;
-        }
-        while self.written < n {
-            let start = self.written.saturating_sub(margin).min(n - block_len);
-            let end = start + block_len;
-            let keep_end = if end < n { end - margin } else { n };
-            Self::block(
-                det,
-                &self.buf[start - self.buf_start..end - self.buf_start],
-                start > 0,
-                end < n,
-            );
-            out.extend(
-                self.buf[self.written - self.buf_start..keep_end - self.buf_start]
-                    .iter()
-                    .zip(&det.transformed[self.written - start..keep_end - start])
-                    .map(|(&v, &h)| (v * v + h * h).sqrt()),
-            );
-            self.written = keep_end;
-        }
-    }
-
-    /// The Hilbert transform of one block into `det.transformed`, with the interior edges
-    /// tapered as [`EnvelopeDetector::hilbert_into`] does.
-    fn block(det: &mut EnvelopeDetector, x: &[f64], taper_left: bool, taper_right: bool) {
-        det.block.copy_from_slice(x);
-        det.taper_and_transform(taper_left, taper_right);
     }
 }
 
@@ -1014,43 +808,6 @@ mod tests {
                 ..
             })
         ));
-    }
-
-    /// The streamed envelope against the whole-record detector: exact for a record of one
-    /// block, and within 1e-6 of full scale over many blocks (where only the record mean,
-    /// taken as zero, differs), pushed in uneven pieces.
-    #[test]
-    fn amplitude_in_place_is_amplitude_bit_for_bit() {
-        for n in [100, 65_536, 65_537, 200_000, 3 * 65_536 - 5000] {
-            let x = band_noise(n, 0.05, 0.2, 64, n as u64);
-            for kind in [AmplitudeKind::Abs, AmplitudeKind::Envelope] {
-                let mut y = x.clone();
-                amplitude_in_place(&mut y, kind);
-                assert!(y == amplitude(&x, kind), "{n} {kind:?}");
-            }
-        }
-    }
-
-    #[test]
-    fn amplitude_stream_matches_the_whole_record() {
-        for (n, tol) in [(30_000, 1e-12), (300_000, 1e-6)] {
-            let x = band_noise(n, 0.05, 0.15, 64, 9);
-            let whole = envelope(&x);
-            let mut s = AmplitudeStream::new(AmplitudeKind::Envelope);
-            let mut out = Vec::new();
-            for piece in x.chunks(10_007) {
-                s.push(piece, &mut out);
-            }
-            s.finish(&mut out);
-            assert_eq!(out.len(), n);
-            let err = max_err(&out, &whole);
-            assert!(err <= tol * max_abs(&whole), "n {n}: {err:e}");
-        }
-        let mut s = AmplitudeStream::new(AmplitudeKind::Abs);
-        let mut out = Vec::new();
-        s.push(&[-1.0, 2.0], &mut out);
-        s.finish(&mut out);
-        assert_eq!(out, vec![1.0, 2.0]);
     }
 
     #[test]

@@ -49,9 +49,8 @@
 //! step compiles to two-wide vector instructions, with the same operations in the same order
 //! as the `biquad` step (results identical, tested). `benches/filter.rs` on the loaded 2-core
 //! machine (load 6–7): order 4, 92 M samples/s for the pair against 57 M/s for one
-//! `filtfilt`. The zero-phase stream filters its overlapped windows in pairs. The diagnosis
-//! itself applies the same zero-phase response in the frequency domain ([`crate::spectral`]),
-//! which is tested against these time-domain filters.
+//! `filtfilt`. The diagnosis itself applies the same zero-phase response in the frequency
+//! domain ([`crate::spectral`]), which is tested against these time-domain filters.
 //!
 //! # Zero-phase filtering
 //!
@@ -361,40 +360,6 @@ impl SosFilter {
         Ok(())
     }
 
-    /// [`SosFilter::filtfilt_into`] of a long record as its two halves, each with
-    /// [`SosFilter::transient_len`] samples (at [`STREAM_TRANSIENT_TOLERANCE`]) of the other
-    /// half's side as context, filtered together by [`SosFilter::filtfilt_pair_into`]: about
-    /// twice as fast as one `filtfilt` over the record, on one core. At the cut, each half's
-    /// own end transient has decayed below the tolerance when it reaches the samples kept, as
-    /// in the zero-phase stream's overlapped windows, so the result equals whole-record
-    /// `filtfilt` to about 10⁻¹⁰ of the signal's scale (tested). A record too short for two
-    /// halves of four overlaps each is filtered whole.
-    ///
-    /// # Errors
-    ///
-    /// As [`SosFilter::filtfilt_into`].
-    pub fn filtfilt_halves_into(&self, x: &[f64], out: &mut [f64]) -> Result<(), DiagnoseError> {
-        let n = x.len();
-        let overlap = self.transient_len(STREAM_TRANSIENT_TOLERANCE);
-        if n < 8 * overlap.max(self.min_len()) || out.len() != n {
-            return self.filtfilt_into(x, out);
-        }
-        // Halves of equal length `len`: [0, len) keeps [0, cut), [n − len, n) keeps [cut, n).
-        let cut = n / 2;
-        let len = cut + overlap;
-        let first = &mut out[..len];
-        let mut second = vec![0.0; len];
-        SosFilter::filtfilt_pair_into(
-            [self, self],
-            [&x[..len], &x[n - len..]],
-            [first, &mut second],
-        )?;
-        // `second` starts at n − len; sample `cut` of the record is at cut − (n − len).
-        let from = cut + len - n;
-        out[cut..].copy_from_slice(&second[from..]);
-        Ok(())
-    }
-
     /// [`SosFilter::filtfilt_into`] of two signals at once, in lockstep: `filters[l]` filters
     /// `x[l]` into `out[l]`. The two filters must have the same number of sections and the two
     /// signals the same length. The result is bit for bit that of two calls of
@@ -516,7 +481,7 @@ impl SosFilter {
     /// decayed below `tolerance` of the signal: the state error of a pole of radius `r` falls
     /// as `r^n`, so `n = ln(tolerance) / ln(r)`; it is doubled because a band-pass cascade has
     /// its poles in close pairs, whose response grows like `n·r^n` before it decays, and the
-    /// odd extension's length is added. The overlap of [`ZeroPhaseStream`].
+    /// odd extension's length is added.
     pub fn transient_len(&self, tolerance: f64) -> usize {
         let r = self.max_pole_radius();
         let n = if r <= 0.0 {
@@ -527,96 +492,6 @@ impl SosFilter {
             tolerance.ln() / r.ln()
         };
         (2.0 * n).min(1e9).ceil() as usize + self.pad_len
-    }
-}
-
-/// Relative size below which the transient at a chunk edge is taken as decayed; the overlap
-/// of [`ZeroPhaseStream`] is [`SosFilter::transient_len`] at this tolerance.
-pub const STREAM_TRANSIENT_TOLERANCE: f64 = 1e-12;
-
-/// Zero-phase filtering of a stream in overlapped chunks, in bounded memory.
-///
-/// Each chunk of `core` samples is filtered forward and backward ([`SosFilter::filtfilt`])
-/// together with `overlap` samples of context on each side, and only its core is kept. The
-/// context is [`SosFilter::transient_len`] long, so the transient of the chunk's own edges has
-/// decayed below [`STREAM_TRANSIENT_TOLERANCE`] when it reaches the core; at the record's two
-/// ends the chunk edge is the record edge and gets the same odd extension as the whole-record
-/// filter. The result equals whole-record `filtfilt` to about 10⁻¹⁰ of the signal's scale
-/// (tested), so no hit is shifted.
-#[derive(Debug, Clone)]
-pub struct ZeroPhaseStream {
-    filter: SosFilter,
-    window: crate::stream::OverlapBuffer,
-    out: Vec<f64>,
-    out_pair: Vec<f64>,
-}
-
-impl ZeroPhaseStream {
-    /// A stream filtering in chunks of at least `core` samples (raised to four overlaps, so
-    /// the overlap costs at most half the work again).
-    pub fn new(filter: SosFilter, core: usize) -> Self {
-        let overlap = filter.transient_len(STREAM_TRANSIENT_TOLERANCE);
-        let core = core.max(4 * overlap).max(1);
-        Self {
-            filter,
-            window: crate::stream::OverlapBuffer::new(core, overlap),
-            out: Vec::new(),
-            out_pair: Vec::new(),
-        }
-    }
-
-    /// The overlap on each side of a chunk, samples.
-    pub fn overlap(&self) -> usize {
-        self.window.margin()
-    }
-
-    /// Takes the next samples and appends every filtered sample that is now final to `out`.
-    pub fn push(&mut self, x: &[f64], out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
-        self.window.push(x);
-        self.drain(false, out)
-    }
-
-    /// Ends the stream and appends the remaining filtered samples to `out`.
-    ///
-    /// # Errors
-    ///
-    /// [`DiagnoseError::TooShort`] when the whole stream is shorter than the filter needs.
-    pub fn finish(&mut self, out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
-        self.drain(true, out)
-    }
-
-    /// Filters the windows that are ready, two at a time
-    /// ([`SosFilter::filtfilt_pair_into`], the same result as one at a time, faster): before
-    /// the end of the stream a window waits for the next one, so at most two cores are held.
-    fn drain(&mut self, eof: bool, out: &mut Vec<f64>) -> Result<(), DiagnoseError> {
-        while let Some(w) = self.window.next_window(eof) {
-            let next = self.window.following(&w, eof);
-            if let Some(v) = next.filter(|v| v.len == w.len) {
-                let (x, y) = (self.window.slice(&w), self.window.slice(&v));
-                self.out.resize(x.len(), 0.0);
-                self.out_pair.resize(y.len(), 0.0);
-                SosFilter::filtfilt_pair_into(
-                    [&self.filter, &self.filter],
-                    [x, y],
-                    [&mut self.out, &mut self.out_pair],
-                )?;
-                out.extend_from_slice(&self.out[w.core_offset..w.core_offset + w.core_len]);
-                out.extend_from_slice(&self.out_pair[v.core_offset..v.core_offset + v.core_len]);
-                self.window.consume(&v);
-                continue;
-            }
-            // Alone: the first window (clipped at the record's start, so shorter than the
-            // rest), the last ones, or one whose partner is not complete yet.
-            if next.is_none() && !eof && w.start > 0 {
-                break;
-            }
-            let x = self.window.slice(&w);
-            self.out.resize(x.len(), 0.0);
-            self.filter.filtfilt_into(x, &mut self.out)?;
-            out.extend_from_slice(&self.out[w.core_offset..w.core_offset + w.core_len]);
-            self.window.consume(&w);
-        }
-        Ok(())
     }
 }
 
@@ -1570,67 +1445,6 @@ mod tests {
             ),
             Err(DiagnoseError::TooShort { .. })
         ));
-    }
-
-    #[test]
-    fn zero_phase_stream_matches_whole_record_filtfilt() {
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        let x: Vec<f64> = (0..120_000).map(|_| rng.random_range(-1.0..1.0)).collect();
-        for (order, lo, hi, fs) in [(4, 1000.0, 4000.0, 20_000.0), (10, 500.0, 650.0, 51_200.0)] {
-            let f = butterworth_bandpass(order, lo, hi, fs).unwrap();
-            let whole = f.filtfilt(&x).unwrap();
-            let mut s = ZeroPhaseStream::new(f.clone(), 1000);
-            assert!(s.overlap() > f.pad_len());
-            let mut out = Vec::new();
-            for piece in x.chunks(7777) {
-                s.push(piece, &mut out).unwrap();
-            }
-            s.finish(&mut out).unwrap();
-            assert_eq!(out.len(), x.len());
-            let (err, peak) = error_and_peak(&out, &whole);
-            assert!(
-                err <= 1e-9 * peak,
-                "order {order} {lo}-{hi} Hz: error {err:e} of {peak}"
-            );
-        }
-    }
-
-    /// The largest difference of `out` from `whole`, and the largest |value| of `whole`.
-    fn error_and_peak(out: &[f64], whole: &[f64]) -> (f64, f64) {
-        let peak = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let err = out
-            .iter()
-            .zip(whole)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        (err, peak)
-    }
-
-    /// The two-halves filter against whole-record `filtfilt`, on odd and even lengths, a
-    /// record just long enough to be cut and one too short (filtered whole, bit for bit).
-    #[test]
-    fn filtfilt_halves_matches_whole_record_filtfilt() {
-        let mut rng = ChaCha8Rng::seed_from_u64(6);
-        let x: Vec<f64> = (0..400_001).map(|_| rng.random_range(-1.0..1.0)).collect();
-        // The narrow order-10 band rings for 44 000 samples: cut only in the longest record.
-        for (order, lo, hi, fs) in [(4, 1000.0, 4000.0, 20_000.0), (10, 500.0, 650.0, 51_200.0)] {
-            let f = butterworth_bandpass(order, lo, hi, fs).unwrap();
-            let overlap = f.transient_len(STREAM_TRANSIENT_TOLERANCE);
-            let lengths = [x.len(), x.len() - 1, 8 * overlap, 8 * overlap - 1];
-            for n in lengths.into_iter().filter(|&n| n <= x.len()) {
-                let x = &x[..n];
-                let whole = f.filtfilt(x).unwrap();
-                let mut halves = vec![0.0; n];
-                f.filtfilt_halves_into(x, &mut halves).unwrap();
-                let (err, peak) = error_and_peak(&halves, &whole);
-                assert!(
-                    err <= 1e-9 * peak,
-                    "order {order} {lo}-{hi} Hz, {n} samples: error {err:e} of {peak}"
-                );
-                if n < 8 * overlap {
-                    assert_eq!(halves, whole);
-                }
-            }
-        }
     }
 
     /// The overlap follows the slowest pole: a narrower band rings longer.

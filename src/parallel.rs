@@ -2,7 +2,7 @@
 //! depend on how many there are.
 //!
 //! The stages split their work into pieces fixed by the data alone (the band search's
-//! candidates, a record's two halves); this module only decides which thread computes
+//! candidates, an envelope's blocks); this module only decides which thread computes
 //! which piece. Results come back in the pieces' order, so a run on one core and a run on two
 //! give the same bits. `std::thread::scope` is enough: the pieces are few and large (tens of
 //! milliseconds each), so a thread pool would buy nothing.

@@ -149,11 +149,6 @@ impl OverlapBuffer {
         }
     }
 
-    /// The context on each side, samples.
-    pub fn margin(&self) -> usize {
-        self.margin
-    }
-
     /// Appends samples.
     pub fn push(&mut self, x: &[f64]) {
         self.buf.extend_from_slice(x);
@@ -163,13 +158,6 @@ impl OverlapBuffer {
     /// the end of the stream (`eof`), the rest.
     pub fn next_window(&self, eof: bool) -> Option<Window> {
         self.window_from(self.written, eof)
-    }
-
-    /// The window after `w` (before `w` is consumed), if it can be computed already; both
-    /// can then be processed together, and [`OverlapBuffer::consume`] of the second marks
-    /// both done.
-    pub fn following(&self, w: &Window, eof: bool) -> Option<Window> {
-        self.window_from(w.start + w.core_offset + w.core_len, eof)
     }
 
     fn window_from(&self, written: usize, eof: bool) -> Option<Window> {
