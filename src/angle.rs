@@ -211,12 +211,22 @@ impl ShaftAngle {
     /// stream of picked samples segments them), and the dwell fraction counted over the picked
     /// samples. A step of 0 or 1 gives a copy.
     pub fn decimated(&self, step: usize) -> ShaftAngle {
+        self.picked(step, true)
+    }
+
+    /// [`ShaftAngle::decimated`], with the speeds left empty unless `with_speed` (the
+    /// histogram stages do not read them).
+    pub(crate) fn picked(&self, step: usize, with_speed: bool) -> ShaftAngle {
         let step = step.max(1);
-        if step == 1 {
+        if step == 1 && with_speed {
             return self.clone();
         }
         let angle_deg = crate::amplitude::every_nth(&self.angle_deg, step);
-        let speed_deg_s = crate::amplitude::every_nth(&self.speed_deg_s, step);
+        let speed_deg_s = if with_speed {
+            crate::amplitude::every_nth(&self.speed_deg_s, step)
+        } else {
+            Vec::new()
+        };
         let direction: Vec<Direction> = self.direction.iter().step_by(step).copied().collect();
         let passes = find_passes(&direction, &angle_deg);
         let dwell = direction.iter().filter(|&&d| d == Direction::Dwell).count();

@@ -605,9 +605,7 @@ fn picked_shaft(full: &ShaftAngle, step: usize) -> std::borrow::Cow<'_, ShaftAng
     if step <= 1 {
         return std::borrow::Cow::Borrowed(full);
     }
-    let mut shaft = full.decimated(step);
-    shaft.speed_deg_s = Vec::new();
-    std::borrow::Cow::Owned(shaft)
+    std::borrow::Cow::Owned(full.picked(step, false))
 }
 
 /// The directions of `shaft` (picked every `step`-th sample of a record of `len`) with the

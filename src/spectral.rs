@@ -275,9 +275,14 @@ impl BandAmplitudeStream {
             .expect("buffers were made by the plan");
         let m = self.folded.len();
         self.folded.fill(Complex::new(0.0, 0.0));
-        for (k, (&x, &g)) in (self.first..).zip(self.spectrum[self.first..].iter().zip(&self.gain))
-        {
-            self.folded[k % m] += x * g;
+        // Bin k goes to k mod m; the index wraps as k counts up (no division per bin).
+        let mut j = self.first % m;
+        for (&x, &g) in self.spectrum[self.first..].iter().zip(&self.gain) {
+            self.folded[j] += x * g;
+            j += 1;
+            if j == m {
+                j = 0;
+            }
         }
         self.inverse
             .process_with_scratch(&mut self.folded, &mut self.scratch_inverse);
