@@ -161,7 +161,7 @@ pub fn envelope_step(kind: AmplitudeKind, band_hz: [f64; 2], sample_rate_hz: f64
 }
 
 /// Every `step`-th sample of `x`, from the first (all of them for a step of 0 or 1).
-pub fn every_nth(x: &[f64], step: usize) -> Vec<f64> {
+pub fn every_nth<T: Copy>(x: &[T], step: usize) -> Vec<T> {
     x.iter().step_by(step.max(1)).copied().collect()
 }
 

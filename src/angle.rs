@@ -214,9 +214,19 @@ impl ShaftAngle {
         self.picked(step, true)
     }
 
-    /// [`ShaftAngle::decimated`], with the speeds left empty unless `with_speed` (the
-    /// histogram stages do not read them).
-    pub(crate) fn picked(&self, step: usize, with_speed: bool) -> ShaftAngle {
+    /// The shaft as the histogram stages read it at every `step`-th sample: this one for a
+    /// step of 0 or 1, else [`ShaftAngle::decimated`] without the speeds, which they do not
+    /// read.
+    pub(crate) fn picked_for_histogram(&self, step: usize) -> std::borrow::Cow<'_, ShaftAngle> {
+        if step <= 1 {
+            std::borrow::Cow::Borrowed(self)
+        } else {
+            std::borrow::Cow::Owned(self.picked(step, false))
+        }
+    }
+
+    /// [`ShaftAngle::decimated`], with the speeds left empty unless `with_speed`.
+    fn picked(&self, step: usize, with_speed: bool) -> ShaftAngle {
         let step = step.max(1);
         if step == 1 && with_speed {
             return self.clone();
@@ -227,7 +237,7 @@ impl ShaftAngle {
         } else {
             Vec::new()
         };
-        let direction: Vec<Direction> = self.direction.iter().step_by(step).copied().collect();
+        let direction = crate::amplitude::every_nth(&self.direction, step);
         let passes = find_passes(&direction, &angle_deg);
         let dwell = direction.iter().filter(|&&d| d == Direction::Dwell).count();
         ShaftAngle {

@@ -596,17 +596,8 @@ fn analyse_band_with(
 
 /// The pass-peak chunk length ([`histogram::chunk_len`]) of each (end guard, step), samples:
 /// it depends on the band only through these, which many bands share, so the search counts
-/// it once per pair rather than once per band.
+/// it once per (guard, step) rather than once per band.
 type ChunkLens = [((usize, usize), Result<f64, DiagnoseError>)];
-
-/// The shaft at every `step`-th sample ([`ShaftAngle::decimated`]; the full one for a step
-/// of 1), without the speeds, which the histogram does not read.
-fn picked_shaft(full: &ShaftAngle, step: usize) -> std::borrow::Cow<'_, ShaftAngle> {
-    if step <= 1 {
-        return std::borrow::Cow::Borrowed(full);
-    }
-    std::borrow::Cow::Owned(full.picked(step, false))
-}
 
 /// The directions of `shaft` (picked every `step`-th sample of a record of `len`) with the
 /// picked samples within `guard` of either end marked as dwell.
@@ -653,7 +644,7 @@ fn analyse_amplitude(
     let n = stages.shaft.direction.len();
     let step = envelope_step(stages.amplitude, band_hz, sample_rate_hz);
     let guard = end_guard_samples(band_hz[0], sample_rate_hz, n);
-    let shaft = picked_shaft(stages.shaft, step);
+    let shaft = stages.shaft.picked_for_histogram(step);
     let direction = guarded_direction(&shaft, step, guard, n);
     let chunk_len = match chunk_lens.iter().find(|(k, _)| *k == (guard, step)) {
         Some((_, len)) => len.clone()?,
@@ -884,7 +875,7 @@ pub fn select_band(
     // Only where the shaft's record matches the signal (else every band fails alike).
     let chunk_lens: Vec<((usize, usize), Result<f64, DiagnoseError>)> = if n == accel.len() {
         let lens = crate::parallel::map(&keys, threads, |&(guard, step)| {
-            let shaft = picked_shaft(stages.shaft, step);
+            let shaft = stages.shaft.picked_for_histogram(step);
             let direction = guarded_direction(&shaft, step, guard, n);
             histogram::chunk_len(
                 &shaft.angle_deg,

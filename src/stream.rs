@@ -598,7 +598,7 @@ impl StreamDiagnoser {
         let guard_end_max = end_guard_samples(band_hz[0], fs, usize::MAX);
         let step = envelope_step(cfg.amplitude, band_hz, fs);
         // The picked samples of the prefix, as the sink will see them.
-        let picked = shaft.decimated(step);
+        let picked = shaft.picked_for_histogram(step);
         let mut direction = picked.direction.clone();
         // Before the end the record's length is unknown: only the start's guard is marked.
         let len = if eof { n_known } else { usize::MAX };
