@@ -51,7 +51,7 @@
 //! `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
 //! mixed|catalogue|paper`, `--threads N`, `--direction-z Z` (the peak stage's cross-direction consistency threshold;
 //! `-inf` turns it off), `--trim-z Z` and `--trim-ratio R` (the strongest-pass-out check's
-//! absolute and relative thresholds), `--min-independent K` (the band search's narrowest band
+//! absolute and relative thresholds), `--trim-alpha A` (its significance level; 0: off), `--min-independent K` (the band search's narrowest band
 //! on a fast shaft, in independent envelope values per angle band), `--unchecked-evidence E` (the comb evidence groups need
 //! when none was seen to recur), `--band LO:HI` (a fixed band for every case), `--oracle-band`
 //! (each case's band from its true resonance, ± max(2ζf, 150 Hz): the band search's share of
@@ -59,7 +59,8 @@
 //! `angle_diag::consistency`: drop inconsistent peaks, the default, or only report the counts),
 //! `--consistency-pi P` and `--consistency-alpha A` (its cell exceedance and level),
 //! `--verbose` (one line per case), `--case SEED` (one
-//! case in detail, `--png PATH` draws its histogram), `--write DIR` (write every case as
+//! case in detail, `--png PATH` draws its histogram; with `EVAL_DUMP=1` in the environment
+//! it also lists the histogram bands around each group and companion), `--write DIR` (write every case as
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
 //! flags that read it; the CSVs can be large).
 
@@ -93,6 +94,8 @@ static TRIM_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 static NO_ANGLE_SCREEN: std::sync::OnceLock<()> = std::sync::OnceLock::new();
 /// `--trim-ratio`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_ratio`].
 static TRIM_RATIO: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+/// `--trim-alpha`: overrides [`angle_diag::peaks::PeakConfig::strongest_pass_out_alpha`] (0: off).
+static TRIM_ALPHA: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 /// `--min-independent K`: overrides
 /// [`angle_diag::band::BandSearchConfig::min_independent_samples`].
 static MIN_INDEPENDENT: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
@@ -125,6 +128,9 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     }
     if let Some(&r) = TRIM_RATIO.get() {
         cfg.peaks.strongest_pass_out_ratio = r;
+    }
+    if let Some(&a) = TRIM_ALPHA.get() {
+        cfg.peaks.strongest_pass_out_alpha = a;
     }
     if let Some(&k) = MIN_INDEPENDENT.get() {
         cfg.band_search.min_independent_samples = k;
@@ -862,6 +868,9 @@ fn main() {
     if let Some(r) = get("--trim-ratio").and_then(|s| s.parse::<f64>().ok()) {
         let _ = TRIM_RATIO.set(r);
     }
+    if let Some(a) = get("--trim-alpha").and_then(|s| s.parse::<f64>().ok()) {
+        let _ = TRIM_ALPHA.set(a);
+    }
     if let Some(k) = get("--min-independent").and_then(|s| s.parse::<f64>().ok()) {
         let _ = MIN_INDEPENDENT.set(k);
     }
@@ -955,6 +964,28 @@ fn main() {
                 "group {:8.2}°: recurrence {:?}, pass consistency {:?}",
                 g.angle_deg, g.recurrence, g.pass_consistency
             );
+        }
+        if std::env::var_os("EVAL_DUMP").is_some() {
+            let h = &d.histogram;
+            let centres: Vec<f64> = d
+                .peaks
+                .groups
+                .iter()
+                .map(|g| g.angle_deg)
+                .chain(d.companions.iter().map(|c| c.angle_deg))
+                .collect();
+            for &centre in &centres {
+                println!("  -- around {centre:.1}°");
+                let c = h.band_of(centre).unwrap_or(0);
+                for k in c.saturating_sub(6)..(c + 7).min(h.len()) {
+                    println!(
+                        "  band {:4} {:7.1}° test {:9.4} trimmed {:9.4} terms {:5.1} tterms {:5.1} passes {:2} z {:6.2} fwd {:8.4} rev {:8.4}",
+                        k, h.centre_deg(k), h.test[k], h.trimmed.get(k).copied().unwrap_or(f64::NAN),
+                        h.terms[k], h.trimmed_terms.get(k).copied().unwrap_or(f64::NAN), h.passes[k], d.peaks.z[k],
+                        h.by_direction[[0, k]], h.by_direction[[1, k]]
+                    );
+                }
+            }
         }
         if let Some(png) = get("--png") {
             let fig = angle_diag::plot::HistogramFigure {

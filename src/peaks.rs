@@ -100,6 +100,19 @@
 //! k of n passes left out); a coincidence of one or two impulses is removed whole, or leaves
 //! the weaker impulse of a coincidence, a small part of the combined z.
 //!
+//! The trimmed band must also clear its own noise threshold: the `1 − α/C` quantile of a
+//! pass-peak band of its remaining terms, the law of the histogram-wide test, in the trimmed
+//! histogram's z units ([`PeakConfig::strongest_pass_out_alpha`], α = 0.05; `C` the candidate
+//! peaks, bands above their thresholds). What remains of a band without its strongest passes
+//! is a mean of maxima, skewed upwards, so on a long stroke many noise bands reach a fixed z of
+//! 2–3; dev case 1172 (healthy, an impulse a second) paired two one-off impulses 3° apart on a
+//! forward and a reverse pass, which the direction check's reach let through, and whose
+//! trimmed band sat at z 3.3 in that tail. On noise the threshold holds its level (0.0085,
+//! 0.053 and 0.20 of the bands exceed it at p = 0.01, 0.05 and 0.2). On the dev set (300
+//! cases) α = 0.05 removed that false alarm and changed one other verdict (1268, a ball fault,
+//! from `unidentified` to a wrong type); α = 0.01 removed two false alarms but lost an outer
+//! race and two `unidentified` verdicts of non-isolable cases.
+//!
 //! # Recurrence of a peak
 //! Each peak records whether a check could test it ([`Recurrence`]): `Verified` where both
 //! directions or at least three passes cover its band, `Unchecked` where neither does although
@@ -171,6 +184,13 @@ pub struct PeakConfig {
     /// z = 20 leaves noise (z ≈ 2) and is dropped. 0 turns this part off. Default 0.4 (a
     /// sweep of 0.25 and 0.4 on the dev set: false alarms 0.22 → 0.15, isolation 0.56 → 0.54).
     pub strongest_pass_out_ratio: f64,
+    /// Recurrence with the strongest passes left out, significance part: the trimmed band
+    /// must also clear its own noise threshold (the `1 − α/C` quantile of a pass-peak band of
+    /// its remaining terms, in the trimmed histogram's z units, `C` the candidate peaks), at
+    /// this family-wise level `α`. Noise in the passes that remain is skewed upwards (each
+    /// term is a maximum), so a fixed z of 2 is reached by many noise bands, and so by the
+    /// weaker impulse of a coincidence. 0 turns this part off. Default 0.05.
+    pub strongest_pass_out_alpha: f64,
     /// Cross-pass consistency, applied by [`require_consistency`] (see
     /// [`crate::consistency`]). Default [`ConsistencyConfig::default`].
     pub pass_consistency: ConsistencyConfig,
@@ -195,6 +215,7 @@ impl Default for PeakConfig {
             direction_spread_deg: 4.0,
             strongest_pass_out_z: 2.0,
             strongest_pass_out_ratio: 0.4,
+            strongest_pass_out_alpha: 0.05,
             pass_consistency: ConsistencyConfig::default(),
             independent_per_term: f64::INFINITY,
         }
@@ -841,18 +862,49 @@ fn trimmed_z(h: &AngleHistogram, min_count: f64, half: usize) -> Vec<Option<f64>
     standardise(n, &tested, |k| h.trimmed[k], |k| h.trimmed_terms[k], half)
 }
 
-/// Whether any band of `band ± 1` that at least three passes cover reaches `z_min` with its
-/// strongest pass left out; `None` when no such band is covered by three passes (no test).
-fn recurs_without_strongest_pass(band: usize, trimmed: &[Option<f64>], z_min: f64) -> Option<bool> {
+/// The noise threshold of every band of the trimmed histogram (`trimmed`, from
+/// [`trimmed_z`]) at tail probability `p`: the pass-peak law of its remaining terms
+/// ([`pass_peak_thresholds`]); `-inf` where the band has no trimmed value, or for other
+/// statistics.
+fn trimmed_thresholds(h: &AngleHistogram, trimmed: &[Option<f64>], n: f64, p: f64) -> Vec<f64> {
+    let mut out = vec![f64::NEG_INFINITY; trimmed.len()];
+    if h.statistic != BandStatistic::PassPeak || p.is_nan() || p <= 0.0 {
+        return out;
+    }
+    let bands: Vec<usize> = (0..trimmed.len())
+        .filter(|&k| trimmed[k].is_some())
+        .collect();
+    let terms: Vec<u32> = bands
+        .iter()
+        .map(|&k| h.trimmed_terms[k].round().max(1.0) as u32)
+        .collect();
+    for (&k, z) in bands.iter().zip(pass_peak_thresholds(&terms, n, p)) {
+        out[k] = z;
+    }
+    out
+}
+
+/// Whether any band of `band ± 1` that at least three passes cover reaches both `z_min` and
+/// its own noise threshold (`thresholds`, `-inf` for none) with its strongest passes left out;
+/// `None` when no such band is covered by three passes (no test).
+fn recurs_without_strongest_pass(
+    band: usize,
+    trimmed: &[Option<f64>],
+    thresholds: &[f64],
+    z_min: f64,
+) -> Option<bool> {
     let lo = band.saturating_sub(1);
     let hi = (band + 1).min(trimmed.len().saturating_sub(1));
-    trimmed
-        .get(lo..=hi)?
-        .iter()
-        .flatten()
-        .cloned()
-        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
-        .map(|z| z >= z_min)
+    let window = trimmed.get(lo..=hi)?;
+    let mut any = None;
+    for (i, z) in window.iter().enumerate() {
+        if let Some(z) = *z {
+            let t = thresholds.get(lo + i).copied().unwrap_or(f64::NEG_INFINITY);
+            let pass = z >= z_min && z >= t;
+            any = Some(any.unwrap_or(false) || pass);
+        }
+    }
+    any
 }
 
 /// Whether both directions reach `z_min` over the bands `first_band ..= last_band` (± 1);
@@ -987,9 +1039,25 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     // the checks applies.
     let applies = |k: usize| {
         consistent_across_directions(k, k, &rows, cfg.direction_consistency_z).is_some()
-            || recurs_without_strongest_pass(k, &trimmed, cfg.strongest_pass_out_z).is_some()
+            || recurs_without_strongest_pass(k, &trimmed, &[], cfg.strongest_pass_out_z).is_some()
     };
     let testable = tested.iter().filter(|&&k| applies(k)).count();
+    // The trimmed test is made once per candidate peak (a band above its threshold).
+    let candidates = tested
+        .iter()
+        .filter(|&&k| z[k] > band_threshold[k])
+        .count()
+        .max(1);
+    let trimmed_threshold = if check_trimmed && cfg.strongest_pass_out_alpha > 0.0 {
+        trimmed_thresholds(
+            h,
+            &trimmed,
+            cfg.independent_per_term,
+            (cfg.strongest_pass_out_alpha / candidates as f64).min(0.5),
+        )
+    } else {
+        Vec::new()
+    };
     let untested = if 2 * testable >= tested.len() && testable > 0 {
         Recurrence::Unchecked
     } else {
@@ -1018,7 +1086,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
             .strongest_pass_out_z
             .max(cfg.strongest_pass_out_ratio * z[k]);
         let without_strongest = if check_trimmed {
-            recurs_without_strongest_pass(k, &trimmed, trimmed_min)
+            recurs_without_strongest_pass(k, &trimmed, &trimmed_threshold, trimmed_min)
         } else {
             None
         };
@@ -1606,6 +1674,73 @@ mod tests {
             passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
         }
         build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+    }
+
+    /// The trimmed histogram's noise thresholds ([`trimmed_thresholds`]) hold their level: on
+    /// noise alone (six passes, two left out of each band), the fraction of bands whose
+    /// trimmed z reaches the `1 − p` threshold is close to `p` — not above it, which would
+    /// let coincidences through, and not far below, which would drop weak recurring hits.
+    #[test]
+    fn trimmed_thresholds_hold_their_level_on_noise() {
+        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
+        let dirs = [
+            Direction::Forward,
+            Direction::Reverse,
+            Direction::Forward,
+            Direction::Reverse,
+            Direction::Forward,
+            Direction::Reverse,
+        ];
+        for p in [0.01, 0.05, 0.2] {
+            let (mut over, mut total) = (0usize, 0usize);
+            for seed in 1..=20 {
+                let h = built_passes_hist(&dirs, rayleigh, 700 + seed, |_, _, _| 0.0);
+                let trimmed = trimmed_z(&h, 1.0, 15);
+                let thr = trimmed_thresholds(&h, &trimmed, f64::INFINITY, p);
+                for (z, t) in trimmed.iter().zip(&thr) {
+                    if let Some(z) = z {
+                        total += 1;
+                        over += usize::from(*z >= *t);
+                    }
+                }
+            }
+            // Measured: 0.0085, 0.053 and 0.201 of 4020 bands.
+            let rate = over as f64 / total as f64;
+            assert!(
+                rate <= 1.5 * p && rate >= 0.5 * p,
+                "p {p}: {over} of {total}"
+            );
+        }
+    }
+
+    /// The strongest-passes-out check needs a band of the window to reach both the z floor
+    /// and its own noise threshold: a trimmed z of 3 clears the floor of 2 but not a
+    /// threshold of 3.6 (dev case 1172: two one-off impulses on a forward and a reverse pass,
+    /// 3° apart, whose trimmed bands sat at the noise tail); a band of no trimmed value is no
+    /// test.
+    #[test]
+    fn the_trimmed_band_must_clear_its_own_threshold() {
+        let window = [Some(1.0), Some(3.0), Some(0.5)];
+        assert_eq!(
+            recurs_without_strongest_pass(1, &window, &[], 2.0),
+            Some(true)
+        );
+        assert_eq!(
+            recurs_without_strongest_pass(1, &window, &[3.6; 3], 2.0),
+            Some(false)
+        );
+        assert_eq!(
+            recurs_without_strongest_pass(1, &window, &[3.6, 2.5, 3.6], 2.0),
+            Some(true)
+        );
+        assert_eq!(
+            recurs_without_strongest_pass(1, &window, &[3.6; 3], 3.5),
+            Some(false)
+        );
+        assert_eq!(
+            recurs_without_strongest_pass(1, &[None, None, None], &[0.0; 3], 2.0),
+            None
+        );
     }
 
     #[test]
