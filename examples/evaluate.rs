@@ -60,7 +60,8 @@
 //! `--consistency-pi P` and `--consistency-alpha A` (its cell exceedance and level),
 //! `--verbose` (one line per case), `--case SEED` (one
 //! case in detail, `--png PATH` draws its histogram; with `EVAL_DUMP=1` in the environment
-//! it also lists the histogram bands around each group and companion), `--write DIR` (write every case as
+//! it also lists the histogram bands around each group and companion, and around the
+//! angles listed in `EVAL_DUMP_AT=A,B,…`), `--write DIR` (write every case as
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
 //! flags that read it; the CSVs can be large).
 
@@ -973,7 +974,22 @@ fn main() {
                 .iter()
                 .map(|g| g.angle_deg)
                 .chain(d.companions.iter().map(|c| c.angle_deg))
+                .chain(
+                    std::env::var("EVAL_DUMP_AT")
+                        .ok()
+                        .into_iter()
+                        .flat_map(|v| {
+                            v.split(',')
+                                .filter_map(|x| x.parse::<f64>().ok())
+                                .collect::<Vec<_>>()
+                        }),
+                )
                 .collect();
+            let top: Vec<String> = (0..h.len())
+                .filter(|&k| d.peaks.z[k] > 2.5)
+                .map(|k| format!("{:.1}°:{:.1}", h.centre_deg(k), d.peaks.z[k]))
+                .collect();
+            println!("  bands above z 2.5: {}", top.join(" "));
             for &centre in &centres {
                 println!("  -- around {centre:.1}°");
                 let c = h.band_of(centre).unwrap_or(0);
