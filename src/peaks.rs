@@ -1042,13 +1042,11 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
             || recurs_without_strongest_pass(k, &trimmed, &[], cfg.strongest_pass_out_z).is_some()
     };
     let testable = tested.iter().filter(|&&k| applies(k)).count();
-    // The trimmed test is made once per candidate peak (a band above its threshold).
-    let candidates = tested
-        .iter()
-        .filter(|&&k| z[k] > band_threshold[k])
-        .count()
-        .max(1);
-    let trimmed_threshold = if check_trimmed && cfg.strongest_pass_out_alpha > 0.0 {
+    // The trimmed test is made once per candidate peak (a band above its threshold); with
+    // none, no peak is checked.
+    let candidates = tested.iter().filter(|&&k| z[k] > band_threshold[k]).count();
+    let trimmed_threshold = if check_trimmed && cfg.strongest_pass_out_alpha > 0.0 && candidates > 0
+    {
         trimmed_thresholds(
             h,
             &trimmed,
