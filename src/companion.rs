@@ -38,7 +38,7 @@ use serde::Serialize;
 use crate::bearing::FaultKind;
 use crate::histogram::{AngleHistogram, BandStatistic};
 use crate::matching::Hypotheses;
-use crate::peaks::{normal_quantile, pass_peak_terms, pass_peak_thresholds, PeakAnalysis};
+use crate::peaks::{normal_quantile, pass_peak_terms, pass_peak_thresholds_by_band, PeakAnalysis};
 
 /// When to search for companions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -149,13 +149,14 @@ pub fn search(
         let tested: Vec<usize> = (0..h.len())
             .filter(|&k| p.tested.get(k) == Some(&true))
             .collect();
-        let terms: Vec<u32> = tested.iter().map(|&k| pass_peak_terms(h, k)).collect();
-        let z = pass_peak_thresholds(&terms, p.independent_per_term, p_band);
-        let mut by_band = vec![f64::NAN; h.len()];
-        for (&k, z) in tested.iter().zip(z) {
-            by_band[k] = z;
-        }
-        by_band
+        pass_peak_thresholds_by_band(
+            h.len(),
+            &tested,
+            |k| pass_peak_terms(h, k),
+            p.independent_per_term,
+            p_band,
+            f64::NAN,
+        )
     } else {
         Vec::new()
     };

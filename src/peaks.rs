@@ -862,26 +862,43 @@ fn trimmed_z(h: &AngleHistogram, min_count: f64, half: usize) -> Vec<Option<f64>
     standardise(n, &tested, |k| h.trimmed[k], |k| h.trimmed_terms[k], half)
 }
 
+/// [`pass_peak_thresholds`] of the given `bands` (each of `terms_of(band)` terms, all sharing
+/// one z scale), as a vector over all `len` bands, `fill` elsewhere.
+pub(crate) fn pass_peak_thresholds_by_band(
+    len: usize,
+    bands: &[usize],
+    terms_of: impl Fn(usize) -> u32,
+    n: f64,
+    p: f64,
+    fill: f64,
+) -> Vec<f64> {
+    let mut out = vec![fill; len];
+    let terms: Vec<u32> = bands.iter().map(|&k| terms_of(k)).collect();
+    for (&k, z) in bands.iter().zip(pass_peak_thresholds(&terms, n, p)) {
+        out[k] = z;
+    }
+    out
+}
+
 /// The noise threshold of every band of the trimmed histogram (`trimmed`, from
 /// [`trimmed_z`]) at tail probability `p`: the pass-peak law of its remaining terms
 /// ([`pass_peak_thresholds`]); `-inf` where the band has no trimmed value, or for other
 /// statistics.
 fn trimmed_thresholds(h: &AngleHistogram, trimmed: &[Option<f64>], n: f64, p: f64) -> Vec<f64> {
-    let mut out = vec![f64::NEG_INFINITY; trimmed.len()];
     if h.statistic != BandStatistic::PassPeak || p.is_nan() || p <= 0.0 {
-        return out;
+        return vec![f64::NEG_INFINITY; trimmed.len()];
     }
     let bands: Vec<usize> = (0..trimmed.len())
         .filter(|&k| trimmed[k].is_some())
         .collect();
-    let terms: Vec<u32> = bands
-        .iter()
-        .map(|&k| h.trimmed_terms[k].round().max(1.0) as u32)
-        .collect();
-    for (&k, z) in bands.iter().zip(pass_peak_thresholds(&terms, n, p)) {
-        out[k] = z;
-    }
-    out
+    pass_peak_thresholds_by_band(
+        trimmed.len(),
+        &bands,
+        |k| h.trimmed_terms[k].round().max(1.0) as u32,
+        n,
+        p,
+        f64::NEG_INFINITY,
+    )
 }
 
 /// Whether any band of `band ± 1` that at least three passes cover reaches both `z_min` and
@@ -991,14 +1008,21 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     let alpha = cfg.false_alarm_probability.clamp(1e-12, 0.5);
     let p_band = alpha / bands_tested.max(1) as f64;
     let gaussian = normal_quantile(1.0 - p_band) + cfg.z_margin;
-    let mut band_threshold = vec![gaussian; n];
-    if h.statistic == BandStatistic::PassPeak {
-        let terms: Vec<u32> = tested.iter().map(|&k| pass_peak_terms(h, k)).collect();
-        let z = pass_peak_thresholds(&terms, cfg.independent_per_term, p_band);
-        for (&k, zt) in tested.iter().zip(z) {
-            band_threshold[k] = gaussian.max(zt);
-        }
-    }
+    let band_threshold: Vec<f64> = if h.statistic == BandStatistic::PassPeak {
+        pass_peak_thresholds_by_band(
+            n,
+            &tested,
+            |k| pass_peak_terms(h, k),
+            cfg.independent_per_term,
+            p_band,
+            gaussian,
+        )
+        .into_iter()
+        .map(|z| gaussian.max(z))
+        .collect()
+    } else {
+        vec![gaussian; n]
+    };
     let z_threshold = tested
         .iter()
         .map(|&k| band_threshold[k])
