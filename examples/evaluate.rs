@@ -55,7 +55,8 @@
 //! on a fast shaft, in independent envelope values per angle band), `--unchecked-evidence E` (the comb evidence groups need
 //! when none was seen to recur), `--band LO:HI` (a fixed band for every case), `--oracle-band`
 //! (each case's band from its true resonance, ± max(2ζf, 150 Hz): the band search's share of
-//! the misses), `--consistency required|report` (the cross-pass consistency test of
+//! the misses; with `ORACLE_M=M` in the environment its false-alarm probability is divided by
+//! M, as if M bands had been searched), `--consistency required|report` (the cross-pass consistency test of
 //! `angle_diag::consistency`: drop inconsistent peaks, the default, or only report the counts),
 //! `--consistency-pi P` and `--consistency-alpha A` (its cell exceedance and level),
 //! `--verbose` (one line per case), `--case SEED` (one
@@ -63,7 +64,9 @@
 //! it also lists the histogram bands around each group and companion, and around the
 //! angles listed in `EVAL_DUMP_AT=A,B,…`), `--write DIR` (write every case as
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
-//! flags that read it; the CSVs can be large).
+//! flags that read it; the CSVs can be large). To measure what a disturbance costs, the
+//! environment variables `EVAL_NO_SLIP`, `EVAL_NO_SPUR` and `EVAL_NO_HUM` set every case's
+//! slip, spurious-impulse rate or hum to 0 (the other draws unchanged).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -152,6 +155,12 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
             lo_hz: f - half,
             hi_hz: (f + half).min(0.45 * case.cfg.sample_rate_hz),
         };
+        if let Some(m) = std::env::var("ORACLE_M")
+            .ok()
+            .and_then(|s| s.parse::<f64>().ok())
+        {
+            cfg.peaks.false_alarm_probability /= m;
+        }
     }
     if let Some(&m) = CONSISTENCY.get() {
         cfg.peaks.pass_consistency.mode = m;
@@ -572,6 +581,16 @@ struct Outcome {
 /// (with another seed of the generator's random streams), since "the shaft never moves" is an
 /// input error, not a diagnosis case.
 fn generate(case: &mut Case) -> Result<synth::SynthOutput, synth::SynthError> {
+    // Ablations (see the module docs): the draws are made, then zeroed.
+    if std::env::var_os("EVAL_NO_SLIP").is_some() {
+        case.cfg.slip = 0.0;
+    }
+    if std::env::var_os("EVAL_NO_SPUR").is_some() {
+        case.cfg.spurious_impulses_per_s = 0.0;
+    }
+    if std::env::var_os("EVAL_NO_HUM").is_some() {
+        case.cfg.hum_amplitude = 0.0;
+    }
     let mut out = synth::generate(&case.cfg)?;
     for _ in 0..8 {
         let a = &out.recording.shaft_angle_deg;

@@ -71,6 +71,27 @@
 //!
 //! The highest evidence wins; ties go to the higher standardised kurtosis.
 //!
+//! # Stage 3: bands fitted to the hits
+//!
+//! Every band above is chosen before anything is known about the hits, and the grid's cells
+//! are often many times wider than a lightly damped mode. Once the best re-scored band shows
+//! a peak group, the hits' shaft angles are known, and with them (pass by pass) their times:
+//! their own spectrum shows the mode they excite ([`hit_spectrum`]: the mean power spectrum of
+//! short windows at the hit times over a robust noise spectrum, at three window lengths, each
+//! proposing the half-power run of the excess within the best band). Those bands are
+//! re-scored like every other candidate, and the multiple-testing correction counts the three
+//! whether or not they are proposed ([`BandSearchConfig::hit_spectrum`]).
+//!
+//! Dev case 1067 (a ball fault, a 9.8 kHz mode with a 300 Hz half-power width, SNR 4.6): the
+//! best band before this stage was the 6.4–11.5 kHz cell, where the second group (hits at half
+//! the first's amplitude) stays at z 1.8 and the verdict is `unidentified`; the fitted 9.0–10.6
+//! kHz band shows it at z 7.8 and the verdict is `ball`. On the dev set (300 cases) the stage
+//! fixed two faults (1027, 1067) and turned one one-way inner-race record (1174) from
+//! `unidentified` to `none`: its fitted band shows a second group, and two groups that were
+//! each seen on one pass, with too weak a comb, are no evidence of a fault
+//! ([`crate::matching`]). Isolation 0.60 → 0.61, detection 0.83 → 0.82, the other figures
+//! unchanged.
+//!
 //! # Narrow bands on a fast shaft
 //!
 //! A band of width B gives about B independent envelope values per second; a shaft at speed
@@ -137,6 +158,7 @@ use crate::histogram::{self, HistogramConfig};
 use crate::peaks::{self, PeakAnalysis, PeakConfig};
 
 mod angle_screen;
+mod hit_spectrum;
 
 /// Highest candidate edge as a fraction of the sample rate (below anti-aliasing roll-off).
 const MAX_HIGH_FRACTION: f64 = 0.45;
@@ -178,6 +200,9 @@ pub struct BandSearchConfig {
     /// Whether the angle screen's best bands join the re-score (see the module docs).
     /// Default true.
     pub angle_screen: bool,
+    /// Whether bands fitted to the spectrum of the best band's hits join the re-score (stage
+    /// 3 in the module docs). Default true.
+    pub hit_spectrum: bool,
 }
 
 impl Default for BandSearchConfig {
@@ -189,6 +214,7 @@ impl Default for BandSearchConfig {
             levels: 7,
             rescored: 5,
             angle_screen: true,
+            hit_spectrum: true,
         }
     }
 }
@@ -255,6 +281,8 @@ pub enum CandidateKind {
     /// A band the angle screen ranks high: its angle histogram is peaky (see
     /// the module docs, stage 1b).
     AngleScreen,
+    /// A band fitted to the spectrum of the best band's hits (stage 3 in the module docs).
+    HitSpectrum,
 }
 
 /// One candidate band.
@@ -854,7 +882,13 @@ pub fn select_band(
     });
     picked.push(candidates.len() - 1);
 
-    let alpha = stages.peaks.false_alarm_probability / picked.len() as f64;
+    // Every band stage 3 may add counts in the correction, added or not.
+    let budget = if cfg.hit_spectrum {
+        hit_spectrum::WINDOWS
+    } else {
+        0
+    };
+    let alpha = stages.peaks.false_alarm_probability / (picked.len() + budget) as f64;
     // The pairs are independent: they run on both cores (two pairs at a time, so four
     // record-long buffers), and their results are applied in order, so the choice is the
     // same on any number of cores.
@@ -894,9 +928,13 @@ pub fn select_band(
         (i, r)
     });
     let mut last_error = None;
+    let mut analyses: Vec<Option<PeakAnalysis>> = vec![None; candidates.len()];
     for (i, r) in results {
         match r {
-            Ok(p) => candidates[i].evidence = Some(evidence(&p)),
+            Ok(p) => {
+                candidates[i].evidence = Some(evidence(&p));
+                analyses[i] = Some(p);
+            }
             Err(e) => last_error = Some(e),
         }
     }
@@ -911,6 +949,87 @@ pub fn select_band(
             .total_cmp(&ca.evidence.unwrap_or(0.0))
             .then(cb.kurtosis_z.total_cmp(&ca.kurtosis_z))
     });
+    // Stage 3: bands fitted to the spectrum of the best band's hits.
+    if let (true, Some(&top)) = (cfg.hit_spectrum, rescored.first()) {
+        let fitted = analyses[top].as_ref().map_or_else(Vec::new, |p| {
+            let angles: Vec<f64> = p
+                .groups
+                .iter()
+                .flat_map(|g| g.peaks.iter().map(|k| k.angle_deg))
+                .collect();
+            if angles.is_empty() {
+                return Vec::new();
+            }
+            let b = [candidates[top].lo_hz, candidates[top].hi_hz];
+            let Ok(filter) = band_filter(accel, sample_rate_hz, b, stages) else {
+                return Vec::new();
+            };
+            let step = envelope_step(stages.amplitude, b, sample_rate_hz);
+            let Ok(amp) = crate::spectral::band_amplitude(&filter, accel, stages.amplitude, step)
+            else {
+                return Vec::new();
+            };
+            let hits = hit_spectrum::hit_times(
+                stages.shaft,
+                &amp,
+                step,
+                &angles,
+                stages.histogram.bin_width_deg,
+            );
+            hit_spectrum::resonance(
+                accel,
+                sample_rate_hz,
+                &hits,
+                [b[0].max(cfg.min_low_hz), b[1].min(hi_limit)],
+            )
+        });
+        if !fitted.is_empty() {
+            let mut added: Vec<usize> = Vec::new();
+            for [f_lo, f_hi] in fitted {
+                let mid = 0.5 * (f_lo + f_hi);
+                let w = (f_hi - f_lo).max(min_width_hz);
+                let (lo, hi) = (
+                    (mid - 0.5 * w).max(cfg.min_low_hz),
+                    (mid + 0.5 * w).min(hi_limit),
+                );
+                if hi - lo < min_width_hz {
+                    continue;
+                }
+                let c = fine_candidate(lo, hi, CandidateKind::HitSpectrum);
+                if added
+                    .iter()
+                    .any(|&j| overlap(&c, &candidates[j]) > MAX_OVERLAP)
+                {
+                    continue;
+                }
+                candidates.push(c);
+                added.push(candidates.len() - 1);
+            }
+            let bands: Vec<[f64; 2]> = added
+                .iter()
+                .map(|&i| [candidates[i].lo_hz, candidates[i].hi_hz])
+                .collect();
+            let results = crate::parallel::map(&bands, threads, |&b| {
+                analyse_band_with(accel, sample_rate_hz, b, stages, alpha, &chunk_lens)
+            });
+            for (&i, r) in added.iter().zip(results) {
+                match r {
+                    Ok(p) => {
+                        candidates[i].evidence = Some(evidence(&p));
+                        rescored.push(i);
+                    }
+                    Err(e) => last_error = Some(e),
+                }
+            }
+            rescored.sort_by(|&a, &b| {
+                let (ca, cb) = (&candidates[a], &candidates[b]);
+                cb.evidence
+                    .unwrap_or(0.0)
+                    .total_cmp(&ca.evidence.unwrap_or(0.0))
+                    .then(cb.kurtosis_z.total_cmp(&ca.kurtosis_z))
+            });
+        }
+    }
     let Some(&best) = rescored.first() else {
         return Err(last_error.unwrap_or(DiagnoseError::Band {
             lo_hz: cfg.min_low_hz,
@@ -1193,6 +1312,51 @@ mod tests {
     }
 
     #[test]
+    fn bands_fitted_to_the_hits_join_the_rescore() {
+        // A mode of 2ζf = 160 Hz at 4 kHz: the grid's cells are many times wider. Once a
+        // re-scored band shows a group, bands fitted to its hits' spectrum are re-scored too,
+        // hold the mode, and are narrower than the grid band they came from.
+        let mut cfg = faulty(4000.0, 3.0, Some(FaultKind::OuterRace), 21);
+        cfg.damping_ratio = 0.02;
+        let out = synth::generate(&cfg).unwrap();
+        let sel = rescore_on(&out);
+        let fitted: Vec<&BandCandidate> = sel
+            .rescored
+            .iter()
+            .map(|&i| &sel.candidates[i])
+            .filter(|c| c.kind == CandidateKind::HitSpectrum)
+            .collect();
+        assert!(!fitted.is_empty(), "{:?}", sel.rescored);
+        assert!(fitted.len() <= hit_spectrum::WINDOWS);
+        for c in &fitted {
+            assert!(c.lo_hz < 4000.0 && 4000.0 < c.hi_hz, "{c:?}");
+            assert!(c.evidence.is_some());
+        }
+        let m = sel.rescored.len() - fitted.len() + hit_spectrum::WINDOWS;
+        assert!((sel.false_alarm_probability - 0.01 / m as f64).abs() < 1e-15);
+        // Turned off, the stage adds nothing and counts nothing.
+        let rec = &out.recording;
+        let shaft = crate::testutil::shaft_of(rec);
+        let stages = RescoreStages {
+            shaft: &shaft,
+            filter_order: 4,
+            amplitude: AmplitudeKind::Envelope,
+            histogram: &HistogramConfig::default(),
+            peaks: &PeakConfig::default(),
+        };
+        let off = BandSearchConfig {
+            hit_spectrum: false,
+            ..BandSearchConfig::default()
+        };
+        let plain = select_band(&rec.accel, rec.sample_rate_hz, &stages, &off).unwrap();
+        assert!(plain
+            .candidates
+            .iter()
+            .all(|c| c.kind != CandidateKind::HitSpectrum));
+        assert!((plain.false_alarm_probability - 0.01 / plain.rescored.len() as f64).abs() < 1e-15);
+    }
+
+    #[test]
     fn white_noise_gives_a_low_score() {
         // Healthy bearing: noise only. No re-scored band shows a group.
         for seed in [3, 4] {
@@ -1214,7 +1378,14 @@ mod tests {
                 "{}",
                 sel.rescored.len()
             );
-            assert!((sel.false_alarm_probability - 0.01 / sel.rescored.len() as f64).abs() < 1e-15);
+            // No group, so no band fitted to hits; the correction still counts the bands that
+            // stage could have added.
+            assert!(sel
+                .candidates
+                .iter()
+                .all(|c| c.kind != CandidateKind::HitSpectrum));
+            let m = (sel.rescored.len() + hit_spectrum::WINDOWS) as f64;
+            assert!((sel.false_alarm_probability - 0.01 / m).abs() < 1e-15);
         }
     }
 

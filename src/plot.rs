@@ -1839,6 +1839,7 @@ pub fn draw_band_scores<DB: DrawingBackend>(
                 crate::band::CandidateKind::WideDefault => "the wide default band".into(),
                 crate::band::CandidateKind::Centred => "centred on a kurtosis peak".into(),
                 crate::band::CandidateKind::AngleScreen => "from the angle screen".into(),
+                crate::band::CandidateKind::HitSpectrum => "fitted to the hits' spectrum".into(),
             },
             sel.score,
             c.kurtosis

@@ -88,7 +88,7 @@ fn candidate_bands(lo_hz: f64, hi_hz: f64, min_width_hz: f64) -> Vec<[f64; 2]> {
 }
 
 /// Median of `v` (reordered); 0 for an empty slice.
-fn median(v: &mut [f64]) -> f64 {
+pub(super) fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
