@@ -121,6 +121,27 @@ static CONSISTENCY_ALPHA: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
     cfg.histogram.statistic = statistic;
+    if let Some(v) = std::env::var("EXP_MIN_RISE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        cfg.companion.min_rise = v;
+    }
+    if let Some(v) = std::env::var("EXP_COMP_MARGIN")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        cfg.companion.z_margin = v;
+    }
+    if let Some(v) = std::env::var("EXP_MIN_PROM")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        cfg.peaks.min_prominence = v;
+    }
+    if std::env::var_os("EXP_NO_HIT_SPECTRUM").is_some() {
+        cfg.band_search.hit_spectrum = false;
+    }
     if let Some(&z) = DIRECTION_Z.get() {
         cfg.peaks.direction_consistency_z = z;
     }
@@ -674,7 +695,16 @@ fn run_case(
                     .groups
                     .iter()
                     .map(|g| match g.pass_consistency {
-                        Some(c) => format!("{}/{}", c.passes_hit, c.passes),
+                        Some(c) => format!(
+                            "{}/{}{}",
+                            c.passes_hit,
+                            c.passes,
+                            match c.verdict {
+                                angle_diag::consistency::BandVerdict::Consistent => "c",
+                                angle_diag::consistency::BandVerdict::Inconsistent => "i",
+                                angle_diag::consistency::BandVerdict::Undetermined => "u",
+                            }
+                        ),
                         None => "-".to_string(),
                     })
                     .collect();

@@ -16,7 +16,14 @@
 //! ([`crate::peaks::pass_peak_thresholds`]) — the same law and margin as the histogram-wide
 //! test, at the level of the smaller family — and is the largest band within ±2 bands. It must
 //! also rise [`crate::peaks::PeakConfig::min_prominence`]-like above the floor: at least
-//! [`CompanionConfig::min_rise`] of the largest band over its baseline.
+//! [`CompanionConfig::min_rise`] of the largest band over its baseline, which keeps the ripple
+//! of a nearly noise-free record (whose robust noise scale is almost zero) from passing. The
+//! floor is 2 %, not the peak stage's 5 %: the load zone can make the lone group's hits
+//! many times stronger than the next group's, and the floor is relative to the largest band.
+//! Dev case 1017 (an inner-race spall, SNR 11): the second group's hits are 3 % of the
+//! first's amplitude, at z 6.5 over a targeted threshold of 3.9, and rise 3.6 % of the largest
+//! band; with the 5 % floor the verdict was `unidentified`, with 2 % it is `inner race`. On
+//! the dev set (300 cases) that was the only verdict that changed (a floor of 0 gave the same).
 //!
 //! No search runs around a lone group that the cross-pass count ([`crate::consistency`])
 //! calls inconsistent (struck on too few of the passes over it: a coincidence of one-off
@@ -59,8 +66,8 @@ pub struct CompanionConfig {
     pub false_alarm_probability: f64,
     /// Added to the Gaussian bound, as in the histogram-wide test. Default 0.5.
     pub z_margin: f64,
-    /// Least rise of a companion above its baseline, as a fraction of the largest band.
-    /// Default 0.05.
+    /// Least rise of a companion above its baseline, as a fraction of the largest band
+    /// (see the module docs). Default 0.02.
     pub min_rise: f64,
 }
 
@@ -70,7 +77,7 @@ impl Default for CompanionConfig {
             mode: CompanionSearch::LoneGroup,
             false_alarm_probability: 0.01,
             z_margin: 0.5,
-            min_rise: 0.05,
+            min_rise: 0.02,
         }
     }
 }
