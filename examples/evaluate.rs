@@ -66,7 +66,13 @@
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
 //! flags that read it; the CSVs can be large). To measure what a disturbance costs, the
 //! environment variables `EVAL_NO_SLIP`, `EVAL_NO_SPUR` and `EVAL_NO_HUM` set every case's
-//! slip, spurious-impulse rate or hum to 0 (the other draws unchanged).
+//! slip, spurious-impulse rate or hum to 0 (the other draws unchanged). `EXP_MIN_RISE=R`,
+//! `EXP_COMP_MARGIN=M` and `EXP_MIN_PROM=P` override the companion search's rise floor and z
+//! margin and the peak stage's prominence floor, and `EXP_NO_HIT_SPECTRUM` turns the band
+//! search's hit-spectrum stage off. With `--verbose` each group's cross-pass count carries its
+//! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined), and the summary
+//! ends with how the verdicts of the cases that cannot be isolated split (the simulated fault
+//! is known, so a typed verdict can be checked).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -587,6 +593,8 @@ fn impacts_csv(out: &synth::SynthOutput) -> String {
 
 struct Outcome {
     truth: Truth,
+    /// The fault simulated (also for a case that cannot be isolated).
+    fault: Option<FaultKind>,
     verdict: Result<Verdict, String>,
     motion: &'static str,
     snr_level: &'static str,
@@ -657,6 +665,7 @@ fn run_case(
         Err(e) => {
             return Outcome {
                 truth: Truth::Healthy,
+                fault: case.cfg.fault,
                 verdict: Err(format!("synth: {e}")),
                 motion: case.motion,
                 snr_level: case.snr_level,
@@ -777,6 +786,7 @@ fn run_case(
     );
     Outcome {
         truth: t,
+        fault: case.cfg.fault,
         verdict,
         motion: case.motion,
         snr_level: case.snr_level,
@@ -1155,6 +1165,25 @@ fn main() {
             row[5]
         );
     }
+    // A case the truth rule calls not isolable can still be typed right (a companion the
+    // rule's third-of-the-strongest threshold did not count): how its verdicts split.
+    let mut split = [0usize; 4];
+    for (_, o) in &outcomes {
+        if let (Truth::NotIsolable, Some(kind), Ok(v)) = (o.truth, o.fault, &o.verdict) {
+            let k = match *v {
+                Verdict::Unidentified => 0,
+                Verdict::None => 3,
+                v if v == Verdict::from(kind) => 1,
+                _ => 2,
+            };
+            split[k] += 1;
+        }
+    }
+    println!();
+    println!(
+        "not isolable: {} unidentified, {} the simulated fault's type, {} another type, {} none",
+        split[0], split[1], split[2], split[3]
+    );
     for (seed, o) in &outcomes {
         if let Err(e) = &o.verdict {
             println!("error, seed {seed}: {e}");
