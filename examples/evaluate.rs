@@ -717,14 +717,29 @@ fn run_case(
                         None => "-".to_string(),
                     })
                     .collect();
+                let conf: Vec<String> = d
+                    .group_confidence
+                    .iter()
+                    .map(|g| {
+                        format!(
+                            "{:.2}/{:.2}/{:.2}/{}",
+                            g.confidence,
+                            g.significance,
+                            g.recurrence,
+                            g.direction_balance
+                                .map_or("-".to_string(), |b| format!("{b:.2}"))
+                        )
+                    })
+                    .collect();
                 evidence = format!(
-                    " passes {} groups {} companions {} scores {} comb scan {} groups' verdict {} passes hit {}",
+                    " passes {} groups {} companions {} scores {} comb scan {} groups' verdict {} conf {} passes hit {}",
                     d.motion.passes,
                     d.peaks.groups.len(),
                     d.companions.len(),
                     scores.join(","),
                     scan.join(","),
                     d.matching.verdict,
+                    conf.join(","),
                     hits.join(",")
                 );
                 d.verdict

@@ -76,16 +76,16 @@
 //! Every band above is chosen before anything is known about the hits, and the grid's cells
 //! are often many times wider than a lightly damped mode. Once the best re-scored band shows
 //! a peak group, the hits' shaft angles are known, and with them (pass by pass) their times:
-//! their own spectrum shows the mode they excite ([`hit_spectrum`]: the mean power spectrum of
-//! short windows at the hit times over a robust noise spectrum, at three window lengths, each
-//! proposing the half-power run of the excess within the best band). Those bands are
-//! re-scored like every other candidate, and the multiple-testing correction counts the three
-//! whether or not they are proposed ([`BandSearchConfig::hit_spectrum`]).
+//! their own spectrum shows the mode they excite (the private `hit_spectrum` module: the mean
+//! power spectrum of short windows at the hit times over a robust noise spectrum, at three
+//! window lengths, each proposing the half-power run of the excess within the best band).
+//! Those bands are re-scored like every other candidate, and the multiple-testing correction
+//! counts the three whether or not they are proposed ([`BandSearchConfig::hit_spectrum`]).
 //!
-//! Dev case 1067 (a ball fault, a 9.8 kHz mode with a 300 Hz half-power width, SNR 4.6): the
+//! Dev case 1067 (a ball fault, a 9.8 kHz mode with a 600 Hz half-power width, SNR 4.6): the
 //! best band before this stage was the 6.4–11.5 kHz cell, where the second group (hits at half
 //! the first's amplitude) stays at z 1.8 and the verdict is `unidentified`; the fitted 9.0–10.6
-//! kHz band shows it at z 7.8 and the verdict is `ball`. On the dev set (300 cases) the stage
+//! kHz band shows it at z 7.0 and the verdict is `ball`. On the dev set (300 cases) the stage
 //! fixed two faults (1027, 1067) and turned one one-way inner-race record (1174) from
 //! `unidentified` to `none`: its fitted band shows a second group, and two groups that were
 //! each seen on one pass, with too weak a comb, are no evidence of a fault

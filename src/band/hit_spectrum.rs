@@ -5,7 +5,7 @@
 //! known, and so (pass by pass) are their times. Their spectrum then shows the resonance they
 //! excite directly, and a band fitted to it lets in far less noise than the grid's cells, whose
 //! fixed edges are often several times wider than a lightly damped mode (dev case 1067: a
-//! 9.8 kHz mode with 300 Hz half-power width, the best grid band 6.4–11.5 kHz; there the
+//! 9.8 kHz mode with a 600 Hz half-power width, the best grid band 6.4–11.5 kHz; there the
 //! second group at half the first's amplitude stays at z 1.8, and in a band of twice the
 //! half-power width it reaches z 7.8).
 //!
