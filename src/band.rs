@@ -942,13 +942,7 @@ pub fn select_band(
         .into_iter()
         .filter(|&i| candidates[i].evidence.is_some())
         .collect();
-    rescored.sort_by(|&a, &b| {
-        let (ca, cb) = (&candidates[a], &candidates[b]);
-        cb.evidence
-            .unwrap_or(0.0)
-            .total_cmp(&ca.evidence.unwrap_or(0.0))
-            .then(cb.kurtosis_z.total_cmp(&ca.kurtosis_z))
-    });
+    rank(&mut rescored, &candidates);
     // Stage 3: bands fitted to the spectrum of the best band's hits.
     if let (true, Some(&top)) = (cfg.hit_spectrum, rescored.first()) {
         let fitted = analyses[top].as_ref().map_or_else(Vec::new, |p| {
@@ -1021,13 +1015,7 @@ pub fn select_band(
                     Err(e) => last_error = Some(e),
                 }
             }
-            rescored.sort_by(|&a, &b| {
-                let (ca, cb) = (&candidates[a], &candidates[b]);
-                cb.evidence
-                    .unwrap_or(0.0)
-                    .total_cmp(&ca.evidence.unwrap_or(0.0))
-                    .then(cb.kurtosis_z.total_cmp(&ca.kurtosis_z))
-            });
+            rank(&mut rescored, &candidates);
         }
     }
     let Some(&best) = rescored.first() else {
@@ -1050,6 +1038,17 @@ pub fn select_band(
         nyquist_hz: nyquist,
         min_width_hz,
     })
+}
+
+/// Orders re-scored candidate indices best first: by evidence, ties by standardised kurtosis.
+fn rank(rescored: &mut [usize], candidates: &[BandCandidate]) {
+    rescored.sort_by(|&a, &b| {
+        let (ca, cb) = (&candidates[a], &candidates[b]);
+        cb.evidence
+            .unwrap_or(0.0)
+            .total_cmp(&ca.evidence.unwrap_or(0.0))
+            .then(cb.kurtosis_z.total_cmp(&ca.kurtosis_z))
+    });
 }
 
 /// The two strongest peaks `(frequency, kurtosis)` of the spectral kurtosis `sk` of a record
@@ -1223,7 +1222,20 @@ mod tests {
         }
     }
 
+    /// The re-scored candidates of one kind, best first.
+    fn rescored_of(sel: &BandSelection, kind: CandidateKind) -> Vec<&BandCandidate> {
+        sel.rescored
+            .iter()
+            .map(|&i| &sel.candidates[i])
+            .filter(|c| c.kind == kind)
+            .collect()
+    }
+
     fn rescore_on(out: &synth::SynthOutput) -> BandSelection {
+        rescore_with(out, &BandSearchConfig::default())
+    }
+
+    fn rescore_with(out: &synth::SynthOutput, cfg: &BandSearchConfig) -> BandSelection {
         let rec = &out.recording;
         let shaft = crate::testutil::shaft_of(rec);
         let stages = RescoreStages {
@@ -1233,16 +1245,17 @@ mod tests {
             histogram: &HistogramConfig::default(),
             peaks: &PeakConfig::default(),
         };
-        select_band(
-            &rec.accel,
-            rec.sample_rate_hz,
-            &stages,
-            &BandSearchConfig::default(),
-        )
-        .unwrap()
+        select_band(&rec.accel, rec.sample_rate_hz, &stages, cfg).unwrap()
     }
 
-    fn faulty(resonance_hz: f64, snr: f64, fault: Option<FaultKind>, seed: u64) -> SynthConfig {
+    /// A slow trapezoidal stroke (5 RPM, 8 s strokes, 1 s dwells) for 20 s at 25.6 kHz, the
+    /// mode at 2 % damping.
+    pub(super) fn faulty(
+        resonance_hz: f64,
+        snr: f64,
+        fault: Option<FaultKind>,
+        seed: u64,
+    ) -> SynthConfig {
         SynthConfig {
             fault,
             profile: MotionProfile::Trapezoidal {
@@ -1291,12 +1304,7 @@ mod tests {
         // around it is re-scored.
         let out = synth::generate(&faulty(3200.0, 4.0, Some(FaultKind::OuterRace), 7)).unwrap();
         let sel = rescore_on(&out);
-        let centred: Vec<&BandCandidate> = sel
-            .rescored
-            .iter()
-            .map(|&i| &sel.candidates[i])
-            .filter(|c| c.kind == CandidateKind::Centred)
-            .collect();
+        let centred = rescored_of(&sel, CandidateKind::Centred);
         assert!(
             centred
                 .iter()
@@ -1316,39 +1324,35 @@ mod tests {
         // A mode of 2ζf = 160 Hz at 4 kHz: the grid's cells are many times wider. Once a
         // re-scored band shows a group, bands fitted to its hits' spectrum are re-scored too,
         // hold the mode, and are narrower than the grid band they came from.
-        let mut cfg = faulty(4000.0, 3.0, Some(FaultKind::OuterRace), 21);
-        cfg.damping_ratio = 0.02;
+        let cfg = faulty(4000.0, 3.0, Some(FaultKind::OuterRace), 21);
         let out = synth::generate(&cfg).unwrap();
         let sel = rescore_on(&out);
-        let fitted: Vec<&BandCandidate> = sel
+        let fitted = rescored_of(&sel, CandidateKind::HitSpectrum);
+        assert!(!fitted.is_empty(), "{:?}", sel.rescored);
+        assert!(fitted.len() <= hit_spectrum::WINDOWS);
+        // The best band before stage 3: the best of the others.
+        let source = sel
             .rescored
             .iter()
             .map(|&i| &sel.candidates[i])
-            .filter(|c| c.kind == CandidateKind::HitSpectrum)
-            .collect();
-        assert!(!fitted.is_empty(), "{:?}", sel.rescored);
-        assert!(fitted.len() <= hit_spectrum::WINDOWS);
+            .find(|c| c.kind != CandidateKind::HitSpectrum)
+            .unwrap();
         for c in &fitted {
             assert!(c.lo_hz < 4000.0 && 4000.0 < c.hi_hz, "{c:?}");
+            assert!(
+                c.hi_hz - c.lo_hz < source.hi_hz - source.lo_hz,
+                "{c:?} {source:?}"
+            );
             assert!(c.evidence.is_some());
         }
         let m = sel.rescored.len() - fitted.len() + hit_spectrum::WINDOWS;
         assert!((sel.false_alarm_probability - 0.01 / m as f64).abs() < 1e-15);
         // Turned off, the stage adds nothing and counts nothing.
-        let rec = &out.recording;
-        let shaft = crate::testutil::shaft_of(rec);
-        let stages = RescoreStages {
-            shaft: &shaft,
-            filter_order: 4,
-            amplitude: AmplitudeKind::Envelope,
-            histogram: &HistogramConfig::default(),
-            peaks: &PeakConfig::default(),
-        };
         let off = BandSearchConfig {
             hit_spectrum: false,
             ..BandSearchConfig::default()
         };
-        let plain = select_band(&rec.accel, rec.sample_rate_hz, &stages, &off).unwrap();
+        let plain = rescore_with(&out, &off);
         assert!(plain
             .candidates
             .iter()

@@ -227,27 +227,15 @@ mod tests {
     use super::*;
     use crate::amplitude::AmplitudeKind;
     use crate::filter::butterworth_bandpass;
-    use crate::synth::{self, MotionProfile, SynthConfig};
+    use crate::synth::{self, SynthConfig};
     use crate::FaultKind;
 
     /// A slow oscillating shaft with an outer-race spall whose hits ring a lightly damped
     /// mode (half-power width 2ζf = 240 Hz at 6 kHz).
     fn record(fault: Option<FaultKind>, seed: u64) -> synth::SynthOutput {
         synth::generate(&SynthConfig {
-            fault,
-            profile: MotionProfile::Trapezoidal {
-                speed_rpm: 5.0,
-                stroke_s: 8.0,
-                dwell_s: 1.0,
-                ramp_s: 0.0,
-            },
             duration_s: 30.0,
-            sample_rate_hz: 25_600.0,
-            resonance_hz: 6000.0,
-            damping_ratio: 0.02,
-            snr: 3.0,
-            seed,
-            ..SynthConfig::default()
+            ..super::super::tests::faulty(6000.0, 3.0, fault, seed)
         })
         .unwrap()
     }
