@@ -124,25 +124,21 @@ static CONSISTENCY_ALPHA: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 
 /// The diagnosis settings of every case: the defaults, with the `--statistic` and
 /// `--direction-z` overrides.
+/// A number from the environment (the module docs list the variables).
+fn env_f64(name: &str) -> Option<f64> {
+    std::env::var(name).ok().and_then(|s| s.parse().ok())
+}
+
 fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
     cfg.histogram.statistic = statistic;
-    if let Some(v) = std::env::var("EXP_MIN_RISE")
-        .ok()
-        .and_then(|s| s.parse().ok())
-    {
+    if let Some(v) = env_f64("EXP_MIN_RISE") {
         cfg.companion.min_rise = v;
     }
-    if let Some(v) = std::env::var("EXP_COMP_MARGIN")
-        .ok()
-        .and_then(|s| s.parse().ok())
-    {
+    if let Some(v) = env_f64("EXP_COMP_MARGIN") {
         cfg.companion.z_margin = v;
     }
-    if let Some(v) = std::env::var("EXP_MIN_PROM")
-        .ok()
-        .and_then(|s| s.parse().ok())
-    {
+    if let Some(v) = env_f64("EXP_MIN_PROM") {
         cfg.peaks.min_prominence = v;
     }
     if std::env::var_os("EXP_NO_HIT_SPECTRUM").is_some() {
@@ -182,10 +178,7 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
             lo_hz: f - half,
             hi_hz: (f + half).min(0.45 * case.cfg.sample_rate_hz),
         };
-        if let Some(m) = std::env::var("ORACLE_M")
-            .ok()
-            .and_then(|s| s.parse::<f64>().ok())
-        {
+        if let Some(m) = env_f64("ORACLE_M") {
             cfg.peaks.false_alarm_probability /= m;
         }
     }

@@ -945,37 +945,10 @@ pub fn select_band(
     rank(&mut rescored, &candidates);
     // Stage 3: bands fitted to the spectrum of the best band's hits.
     if let (true, Some(&top)) = (cfg.hit_spectrum, rescored.first()) {
+        let band = [candidates[top].lo_hz, candidates[top].hi_hz];
+        let edges = [band[0].max(cfg.min_low_hz), band[1].min(hi_limit)];
         let fitted = analyses[top].as_ref().map_or_else(Vec::new, |p| {
-            let angles: Vec<f64> = p
-                .groups
-                .iter()
-                .flat_map(|g| g.peaks.iter().map(|k| k.angle_deg))
-                .collect();
-            if angles.is_empty() {
-                return Vec::new();
-            }
-            let b = [candidates[top].lo_hz, candidates[top].hi_hz];
-            let Ok(filter) = band_filter(accel, sample_rate_hz, b, stages) else {
-                return Vec::new();
-            };
-            let step = envelope_step(stages.amplitude, b, sample_rate_hz);
-            let Ok(amp) = crate::spectral::band_amplitude(&filter, accel, stages.amplitude, step)
-            else {
-                return Vec::new();
-            };
-            let hits = hit_spectrum::hit_times(
-                stages.shaft,
-                &amp,
-                step,
-                &angles,
-                stages.histogram.bin_width_deg,
-            );
-            hit_spectrum::resonance(
-                accel,
-                sample_rate_hz,
-                &hits,
-                [b[0].max(cfg.min_low_hz), b[1].min(hi_limit)],
-            )
+            fitted_to_hits(accel, sample_rate_hz, stages, band, p, edges)
         });
         if !fitted.is_empty() {
             let mut added: Vec<usize> = Vec::new();
@@ -1038,6 +1011,42 @@ pub fn select_band(
         nyquist_hz: nyquist,
         min_width_hz,
     })
+}
+
+/// Stage 3 (see the module docs): the bands [`hit_spectrum`] fits to the hits of `analysis`'s
+/// groups, found in `band` (its amplitude is computed again: the re-score keeps no
+/// record-long buffer per band), within `edges_hz`. Empty without a group.
+fn fitted_to_hits(
+    accel: &[f64],
+    sample_rate_hz: f64,
+    stages: &RescoreStages,
+    band: [f64; 2],
+    analysis: &PeakAnalysis,
+    edges_hz: [f64; 2],
+) -> Vec<[f64; 2]> {
+    let angles: Vec<f64> = analysis
+        .groups
+        .iter()
+        .flat_map(|g| g.peaks.iter().map(|k| k.angle_deg))
+        .collect();
+    if angles.is_empty() {
+        return Vec::new();
+    }
+    let Ok(filter) = band_filter(accel, sample_rate_hz, band, stages) else {
+        return Vec::new();
+    };
+    let step = envelope_step(stages.amplitude, band, sample_rate_hz);
+    let Ok(amp) = crate::spectral::band_amplitude(&filter, accel, stages.amplitude, step) else {
+        return Vec::new();
+    };
+    let hits = hit_spectrum::hit_times(
+        stages.shaft,
+        &amp,
+        step,
+        &angles,
+        stages.histogram.bin_width_deg,
+    );
+    hit_spectrum::resonance(accel, sample_rate_hz, &hits, edges_hz)
 }
 
 /// Orders re-scored candidate indices best first: by evidence, ties by standardised kurtosis.
