@@ -201,6 +201,7 @@ fn fit(
     }
     let centre = super::angle_screen::median(&mut spread);
     let mut dev: Vec<f64> = spread.iter().map(|v| (v - centre).abs()).collect();
+    // A ratio without spread (a noise-free record, or every window alike) shows no excess.
     let mad = 1.4826 * super::angle_screen::median(&mut dev);
     let excess = smooth[top] - centre;
     if !(excess > 0.0 && mad > 0.0) {
@@ -247,14 +248,22 @@ mod tests {
         crate::spectral::band_amplitude(&f, &rec.accel, AmplitudeKind::Envelope, 1).unwrap()
     }
 
+    /// A grid-like band twenty times wider than the mode.
+    const WIDE: [f64; 2] = [2000.0, 10_000.0];
+
+    /// The record, its processed shaft angle and its envelope in [`WIDE`], every sample.
+    fn setup(fault: Option<FaultKind>, seed: u64) -> (synth::SynthOutput, ShaftAngle, Vec<f64>) {
+        let out = record(fault, seed);
+        let shaft = crate::testutil::shaft_of(&out.recording);
+        let amp = envelope(&out, WIDE);
+        (out, shaft, amp)
+    }
+
     #[test]
     fn the_hits_show_their_resonance_inside_a_wide_band() {
-        let out = record(Some(FaultKind::OuterRace), 11);
-        let rec = &out.recording;
-        let shaft = crate::testutil::shaft_of(rec);
-        // A grid-like band twenty times wider than the mode, and the hits' true angles.
-        let wide = [2000.0, 10_000.0];
-        let amp = envelope(&out, wide);
+        let (out, shaft, amp) = setup(Some(FaultKind::OuterRace), 11);
+        let (rec, wide) = (&out.recording, WIDE);
+        // The hits' true angles.
         let mut angles: Vec<f64> = out.impacts.iter().map(|h| h.shaft_angle_deg).collect();
         angles.sort_by(f64::total_cmp);
         angles.dedup_by(|a, b| (*a - *b).abs() < 1.0);
@@ -275,11 +284,8 @@ mod tests {
     fn times_without_hits_show_no_resonance() {
         // A healthy record, "hits" at angles the shaft passes: the windows hold noise only, and
         // whatever run they propose is not concentrated at the mode.
-        let out = record(None, 12);
-        let rec = &out.recording;
-        let shaft = crate::testutil::shaft_of(rec);
-        let wide = [2000.0, 10_000.0];
-        let amp = envelope(&out, wide);
+        let (out, shaft, amp) = setup(None, 12);
+        let (rec, wide) = (&out.recording, WIDE);
         let hits = hit_times(&shaft, &amp, 1, &[20.0, 60.0], 1.0);
         assert!(hits.len() >= 2 * MIN_HITS, "{hits:?}");
         let bands = resonance(&rec.accel, rec.sample_rate_hz, &hits, wide);
@@ -292,11 +298,8 @@ mod tests {
 
     #[test]
     fn angles_the_shaft_never_reaches_give_nothing() {
-        let out = record(Some(FaultKind::OuterRace), 13);
-        let rec = &out.recording;
-        let shaft = crate::testutil::shaft_of(rec);
-        let wide = [2000.0, 10_000.0];
-        let amp = envelope(&out, wide);
+        let (out, shaft, amp) = setup(Some(FaultKind::OuterRace), 13);
+        let (rec, wide) = (&out.recording, WIDE);
         assert!(hit_times(&shaft, &amp, 1, &[1.0e4], 1.0).is_empty());
         let fs = rec.sample_rate_hz;
         assert!(resonance(&rec.accel, fs, &[], wide).is_empty());
@@ -313,14 +316,9 @@ mod tests {
     #[test]
     fn hit_times_follow_the_envelope_and_the_step() {
         // On every 4th sample the strongest amplitude within the angle band is the hit.
-        let out = record(Some(FaultKind::OuterRace), 14);
+        let (out, shaft, every) = setup(Some(FaultKind::OuterRace), 14);
         let rec = &out.recording;
-        let shaft = crate::testutil::shaft_of(rec);
-        let amp: Vec<f64> = envelope(&out, [2000.0, 10_000.0])
-            .iter()
-            .step_by(4)
-            .copied()
-            .collect();
+        let amp: Vec<f64> = every.iter().step_by(4).copied().collect();
         let first = out
             .impacts
             .iter()
