@@ -12,6 +12,10 @@
 //! `dev` set uses seeds from 1000 and the `heldout` set seeds from 9 000 000; tune only on
 //! `dev`.
 //!
+//! `--set sim-dev` and `--set sim-heldout` draw their cases from the paper's multi-body
+//! simulator instead (module `sim`, whose docs say what is drawn): physics the pipeline was
+//! not built against. Study on `sim-dev`; `sim-heldout` only measures.
+//!
 //! # What is drawn (U uniform)
 //! - bearing: with `--bearings mixed` (the default) the catalogue (every entry equally likely)
 //!   with probability 3/4, the paper's bearing otherwise;
@@ -48,7 +52,7 @@
 //! spacing can tell the two apart (dev case 1028: 3.77° and 3.69° on a pitch bearing).
 //!
 //! # Options
-//! `--set dev|heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
+//! `--set dev|heldout|sim-dev|sim-heldout`, `--count N`, `--statistic mean|rms|peak`, `--bearings
 //! mixed|catalogue|paper`, `--threads N`, `--direction-z Z` (the peak stage's cross-direction consistency threshold;
 //! `-inf` turns it off), `--trim-z Z` and `--trim-ratio R` (the strongest-pass-out check's
 //! absolute and relative thresholds), `--trim-alpha A` (its significance level; 0: off), `--min-independent K` (the band search's narrowest band
@@ -73,6 +77,8 @@
 //! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined), and the summary
 //! ends with how the verdicts of the cases that cannot be isolated split (the simulated fault
 //! is known, so a typed verdict can be checked).
+
+mod sim;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -130,7 +136,27 @@ fn env_f64(name: &str) -> Option<f64> {
 }
 
 fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
-    let mut cfg = DiagnoseConfig::new(case.cfg.geometry);
+    let mut cfg = settings(case.cfg.geometry, statistic);
+    if ORACLE_BAND.get().is_some() {
+        // The resonance's half-power band (± ζ f), widened to at least ± 150 Hz: what a
+        // perfect band search would pick. Only to measure the band search's share of misses.
+        let (f, z) = (case.cfg.resonance_hz, case.cfg.damping_ratio);
+        let half = (2.0 * z * f).max(150.0);
+        cfg.band = angle_diag::diagnose::BandChoice::Fixed {
+            lo_hz: f - half,
+            hi_hz: (f + half).min(0.45 * case.cfg.sample_rate_hz),
+        };
+        if let Some(m) = env_f64("ORACLE_M") {
+            cfg.peaks.false_alarm_probability /= m;
+        }
+    }
+    cfg
+}
+
+/// The diagnosis settings for a bearing: the defaults, with the command line's and the
+/// environment's overrides (all but `--oracle-band`, which needs the synthetic case).
+fn settings(geometry: BearingGeometry, statistic: BandStatistic) -> DiagnoseConfig {
+    let mut cfg = DiagnoseConfig::new(geometry);
     cfg.histogram.statistic = statistic;
     if let Some(v) = env_f64("EXP_MIN_RISE") {
         cfg.companion.min_rise = v;
@@ -168,19 +194,6 @@ fn diagnose_config(case: &Case, statistic: BandStatistic) -> DiagnoseConfig {
     }
     if let Some(&[lo_hz, hi_hz]) = BAND.get() {
         cfg.band = angle_diag::diagnose::BandChoice::Fixed { lo_hz, hi_hz };
-    }
-    if ORACLE_BAND.get().is_some() {
-        // The resonance's half-power band (± ζ f), widened to at least ± 150 Hz: what a
-        // perfect band search would pick. Only to measure the band search's share of misses.
-        let (f, z) = (case.cfg.resonance_hz, case.cfg.damping_ratio);
-        let half = (2.0 * z * f).max(150.0);
-        cfg.band = angle_diag::diagnose::BandChoice::Fixed {
-            lo_hz: f - half,
-            hi_hz: (f + half).min(0.45 * case.cfg.sample_rate_hz),
-        };
-        if let Some(m) = env_f64("ORACLE_M") {
-            cfg.peaks.false_alarm_probability /= m;
-        }
     }
     if let Some(&m) = CONSISTENCY.get() {
         cfg.peaks.pass_consistency.mode = m;
@@ -432,6 +445,17 @@ fn draw_case(seed: u64, bearings: Bearings) -> Case {
 }
 
 fn truth(out: &synth::SynthOutput, fault: Option<FaultKind>, geometry: &BearingGeometry) -> Truth {
+    let hits: Vec<(f64, f64)> = out
+        .impacts
+        .iter()
+        .map(|h| (h.shaft_angle_deg, h.amplitude))
+        .collect();
+    truth_of(&hits, fault, geometry)
+}
+
+/// The ground truth of a case from its hits, each as (shaft angle in degrees, peak
+/// amplitude): see the module docs.
+fn truth_of(hits: &[(f64, f64)], fault: Option<FaultKind>, geometry: &BearingGeometry) -> Truth {
     let Some(kind) = fault else {
         return Truth::Healthy;
     };
@@ -445,12 +469,11 @@ fn truth(out: &synth::SynthOutput, fault: Option<FaultKind>, geometry: &BearingG
         FaultKind::Ball => angles.ball,
     };
     let merge_deg = MERGE_DEG.min(0.4 * spacing);
-    let max = out.impacts.iter().map(|h| h.amplitude).fold(0.0, f64::max);
-    let mut strong: Vec<f64> = out
-        .impacts
+    let max = hits.iter().map(|h| h.1).fold(0.0, f64::max);
+    let mut strong: Vec<f64> = hits
         .iter()
-        .filter(|h| h.amplitude >= max / 3.0)
-        .map(|h| h.shaft_angle_deg)
+        .filter(|h| h.1 >= max / 3.0)
+        .map(|h| h.0)
         .collect();
     strong.sort_by(|a, b| a.total_cmp(b));
     let mut groups = 0;
@@ -919,11 +942,14 @@ fn main() {
     let base = match set.as_str() {
         "dev" => 1_000u64,
         "heldout" => 9_000_000u64,
+        "sim-dev" => 2_000_000u64,
+        "sim-heldout" => 8_000_000u64,
         other => {
-            eprintln!("unknown --set {other}: expected dev or heldout");
+            eprintln!("unknown --set {other}: expected dev, heldout, sim-dev or sim-heldout");
             std::process::exit(2);
         }
     };
+    let simulated = set.starts_with("sim-");
     if let Some(z) = get("--direction-z").and_then(|s| s.parse::<f64>().ok()) {
         let _ = DIRECTION_Z.set(z);
     }
@@ -981,6 +1007,27 @@ fn main() {
             eprintln!("{}: cannot create: {e}", dir.display());
             std::process::exit(2);
         }
+    }
+    if let (true, Some(seed)) = (simulated, get("--case").and_then(|s| s.parse::<u64>().ok())) {
+        let case = sim::draw(seed);
+        println!("{case:#?}");
+        let sim::Rendered {
+            recording: rec,
+            hits,
+            spurious,
+        } = sim::render(&case).expect("simulate");
+        let geometry = case.params.geometry().expect("paper bearing");
+        println!(
+            "truth {:?}; {} crossings, {spurious} spurious impulses",
+            truth_of(&hits, case.fault, &geometry),
+            hits.len()
+        );
+        for h in hits.iter().take(40) {
+            println!("  angle {:8.2} peak {:.3}", h.0, h.1);
+        }
+        let d = diagnose(&rec, &settings(geometry, statistic)).expect("diagnose");
+        println!("{}", angle_diag::report::text(&d, None));
+        return;
     }
     if let Some(seed) = get("--case").and_then(|s| s.parse::<u64>().ok()) {
         let mut case = draw_case(seed, bearings);
@@ -1099,7 +1146,13 @@ fn main() {
                 let dir = write_dir.as_deref();
                 s.spawn(move || {
                     c.iter()
-                        .map(|&seed| (seed, run_case(seed, bearings, statistic, dir)))
+                        .map(|&seed| {
+                            if simulated {
+                                (seed, sim::run(seed, statistic))
+                            } else {
+                                (seed, run_case(seed, bearings, statistic, dir))
+                            }
+                        })
                         .collect::<Vec<_>>()
                 })
             })
