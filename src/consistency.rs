@@ -53,6 +53,16 @@
 //! per-pass noise on most passes (the pass-peak histogram averages over passes and sees them),
 //! so the count test rejects them too. Hence the default [`ConsistencyMode::ReportOnly`].
 //!
+//! # One-off impulses
+//! [`PassConsistency::one_off_rate`] is the share of cells significant on their own (score
+//! over `ln(N/α)` in the self-scaled unit, `N` the cells) that no other pass matches within
+//! ± `r` bands, among the cells of bands two or more passes cover: the rate of impulses that
+//! struck once. [`PassConsistency::two_impulse_coincidences`] turns it into the expected
+//! number of bands of three or four passes where two of them coincide, which
+//! [`crate::peaks::PeakConfig::two_out_coincidences`] compares with its limit. Under noise
+//! alone the rate is about α/N; a fault's hits that recur match each other and are not
+//! counted, but a fault's hits that strike once (a ball spall facing a race on one pass) are.
+//!
 //! With fewer than `min_passes` (default 3) passes over a band (one-way rotation over a few
 //! revolutions: every band is passed once or twice) a count cannot tell a recurring hit from
 //! an impulse, and the band is [`BandVerdict::Undetermined`]; there the spacing test of
@@ -167,6 +177,16 @@ pub struct PassConsistency {
     pub bands_tested: usize,
     /// `α / N`: a band's tail probability must not exceed this.
     pub tail_threshold: f64,
+    /// `p_e`: the share of cells (pass × band, over bands that two or more passes cover)
+    /// holding a *one-off impulse*: a cell significant on its own (at the family-wise level
+    /// α over all cells) with no such cell on another pass within ± `r` bands.
+    pub one_off_rate: f64,
+    /// `E₂ = Σ_b C(n_b, 2) ((2r + 1) p_e)²` over the bands of three or four passes: the
+    /// expected number of such bands in which two one-off impulses of different passes
+    /// strike within ± `r` of each other. Leaving the strongest pass out does not remove
+    /// such a coincidence, so where `E₂` exceeds α the diagnosis leaves two out there (see
+    /// the module docs).
+    pub two_impulse_coincidences: f64,
 }
 
 impl PassConsistency {
@@ -273,6 +293,8 @@ impl ConsistencyAccumulator {
             background_rate: 0.0,
             bands_tested: 0,
             tail_threshold: 0.0,
+            one_off_rate: 0.0,
+            two_impulse_coincidences: 0.0,
         };
         let mut scaled: Vec<f64> = Vec::new();
         let (mut lo, mut hi) = (i64::MAX, i64::MIN);
@@ -355,6 +377,16 @@ impl ConsistencyAccumulator {
                 verdict: BandVerdict::Undetermined,
             })
             .collect();
+        let one_off_rate = self.one_off_rate(mu, lo, &n, r, cfg.false_alarm_probability);
+        let window = (2 * r + 1) as f64;
+        let two_impulse_coincidences: f64 = n
+            .iter()
+            .filter(|&&nb| nb == 3 || nb == 4)
+            .map(|&nb| {
+                let pairs = f64::from(nb * (nb - 1) / 2);
+                pairs * (window * one_off_rate).powi(2)
+            })
+            .sum();
         let mut out = PassConsistency {
             first_band: lo,
             bands,
@@ -362,10 +394,66 @@ impl ConsistencyAccumulator {
             background_rate: p0,
             bands_tested,
             tail_threshold: 0.0,
+            one_off_rate,
+            two_impulse_coincidences,
             ..empty
         };
         out.judge(bands_tested, cfg);
         out
+    }
+
+    /// `p_e` of [`PassConsistency::one_off_rate`]: single cells whose score
+    /// `u = −ln P(noise maximum above x²)`, self-scaled by its median over the cells as in
+    /// the window test (`s = median(u) / ln 2`), exceeds `ln(N / α)` (`N` the cells), and
+    /// that no other pass matches within ± `r` bands; over the cells of bands that two or
+    /// more passes cover (`n`, indexed from band `lo`).
+    fn one_off_rate(&self, mu: f64, lo: i64, n: &[u32], r: usize, alpha: f64) -> f64 {
+        let mut cells: Vec<(i64, usize, f64)> = Vec::new();
+        for (pass, p) in self.passes.iter().enumerate() {
+            for (i, (&x, &m)) in p.max_sq.iter().zip(&p.count).enumerate() {
+                if m > 0 {
+                    let u = -max_tail(m, x / mu).max(f64::MIN_POSITIVE).ln();
+                    cells.push((p.first_band + i as i64, pass, u));
+                }
+            }
+        }
+        let shared = |band: i64| {
+            usize::try_from(band - lo)
+                .ok()
+                .and_then(|b| n.get(b))
+                .is_some_and(|&nb| nb >= 2)
+        };
+        let in_shared = cells.iter().filter(|c| shared(c.0)).count();
+        if in_shared == 0 {
+            return 0.0;
+        }
+        let mut us: Vec<f64> = cells.iter().map(|c| c.2).collect();
+        let unit = (median(&mut us) / std::f64::consts::LN_2).max(f64::MIN_POSITIVE);
+        let limit = (cells.len() as f64 / alpha.clamp(1e-12, 1.0)).ln();
+        let mut events: Vec<(i64, usize)> = cells
+            .iter()
+            .filter(|c| c.2 / unit > limit && shared(c.0))
+            .map(|c| (c.0, c.1))
+            .collect();
+        events.sort_unstable();
+        let reach = r as i64;
+        // By band: an event's matches lie within ± reach of it in the sorted order.
+        let one_off = (0..events.len())
+            .filter(|&i| {
+                let (b, p) = events[i];
+                let before = events[..i]
+                    .iter()
+                    .rev()
+                    .take_while(|e| b - e.0 <= reach)
+                    .any(|e| e.1 != p);
+                let after = events[i + 1..]
+                    .iter()
+                    .take_while(|e| e.0 - b <= reach)
+                    .any(|e| e.1 != p);
+                !(before || after)
+            })
+            .count();
+        one_off as f64 / in_shared as f64
     }
 }
 
@@ -698,6 +786,55 @@ mod tests {
         let data = strokes(8, 30.0, 20, &hits, 5);
         let c = run(&data, 1.0, &ConsistencyConfig::default(), 64);
         assert_eq!(c.at(10.0).unwrap().verdict, BandVerdict::Consistent);
+    }
+
+    /// Slow reference for `one_off_rate` and `two_impulse_coincidences`, from the impulses
+    /// placed: `(pass, angle)` one-offs over bands of 1°, every band covered by all passes.
+    fn expected_rates(passes: usize, bands: usize, one_offs: usize) -> (f64, f64) {
+        let p_e = one_offs as f64 / (passes * bands) as f64;
+        let pairs = (passes * (passes - 1) / 2) as f64;
+        let e2 = if passes == 3 || passes == 4 {
+            bands as f64 * pairs * (3.0 * p_e).powi(2)
+        } else {
+            0.0
+        };
+        (p_e, e2)
+    }
+
+    #[test]
+    fn one_off_impulses_are_counted_and_recurring_hits_are_not() {
+        // Four passes over 60°: a hit on every pass at 30°, and six strong impulses, each on
+        // one pass, at least 3° from any other pass's.
+        let mut hits: Vec<(usize, f64, f64)> = (0..4).map(|p| (p, 30.2, 12.0)).collect();
+        let impulses = [
+            (0, 5.2),
+            (1, 12.2),
+            (2, 19.2),
+            (3, 40.2),
+            (0, 47.2),
+            (2, 54.2),
+        ];
+        hits.extend(impulses.iter().map(|&(p, a)| (p, a, 14.0)));
+        let data = strokes(4, 60.0, 20, &hits, 9);
+        let cfg = ConsistencyConfig::default();
+        let c = run(&data, 1.0, &cfg, 97);
+        let (p_e, e2) = expected_rates(4, c.bands.len(), impulses.len());
+        assert!(
+            (c.one_off_rate - p_e).abs() < 1e-12,
+            "{} vs {p_e}",
+            c.one_off_rate
+        );
+        assert!((c.two_impulse_coincidences - e2).abs() < 1e-9 * e2);
+        // Noise alone: no cell is significant on its own.
+        let c = run(&strokes(4, 60.0, 20, &[], 9), 1.0, &cfg, 97);
+        assert_eq!((c.one_off_rate, c.two_impulse_coincidences), (0.0, 0.0));
+        // Two impulses of different passes a band apart match each other: neither is a
+        // one-off (the peak finding's ± 1 band would see them as one recurring hit).
+        let data = strokes(4, 60.0, 20, &[(0, 20.2, 14.0), (3, 21.2, 14.0)], 9);
+        assert_eq!(run(&data, 1.0, &cfg, 97).one_off_rate, 0.0);
+        // On a single pass no band is shared: nothing is counted.
+        let data = strokes(1, 60.0, 20, &[(0, 20.2, 14.0)], 9);
+        assert_eq!(run(&data, 1.0, &cfg, 97).one_off_rate, 0.0);
     }
 
     #[test]

@@ -600,6 +600,14 @@ pub(crate) fn conclude(
     samples: usize,
 ) -> Diagnosis {
     let angles = cfg.geometry.characteristic_angles_deg();
+    // Frequent one-off impulses: leave two passes out on three or four (see `PeakConfig`).
+    let mut peak_cfg = *peak_cfg;
+    if consistency.two_impulse_coincidences > peak_cfg.two_out_coincidences {
+        peak_cfg.two_out_from_passes = peak_cfg
+            .two_out_from_passes
+            .min(histogram::TRIMMED_MIN_PASSES as u32);
+    }
+    let peak_cfg = &peak_cfg;
     let peaks = peaks::find(&hist, peak_cfg);
     let peaks = peaks::require_consistency(&hist, peaks, &consistency, peak_cfg);
     let motion = summarise_motion(stats, &hist, &peaks);

@@ -155,6 +155,14 @@ pub struct AngleHistogram {
     /// Number of terms behind `trimmed` (0 where the band has fewer than
     /// [`TRIMMED_MIN_PASSES`] passes).
     pub trimmed_terms: Vec<f64>,
+    /// `test` with the two strongest passes left out, whatever the number of passes (at least
+    /// [`TRIMMED_MIN_PASSES`]; 0 elsewhere, and empty for the other statistics): equal to
+    /// `trimmed` from five passes on. [`crate::peaks`] uses it on three or four passes where
+    /// one-off impulses are frequent enough that two of them strike one band
+    /// ([`crate::peaks::PeakConfig::two_out_from_passes`]).
+    pub trimmed_two: Vec<f64>,
+    /// Number of terms behind `trimmed_two`.
+    pub trimmed_two_terms: Vec<f64>,
 }
 
 impl AngleHistogram {
@@ -733,21 +741,29 @@ impl HistogramAccumulator {
             normalised.clone()
         };
         let (mut trimmed, mut trimmed_terms) = (Vec::new(), Vec::new());
+        let (mut trimmed_two, mut trimmed_two_terms) = (Vec::new(), Vec::new());
         if statistic == BandStatistic::PassPeak {
             let scale = if peak > 0.0 { 1.0 / (peak * peak) } else { 0.0 };
             trimmed.reserve(nbins);
             trimmed_terms.reserve(nbins);
+            trimmed_two.reserve(nbins);
+            trimmed_two_terms.reserve(nbins);
             for (k, s) in slice.clone().enumerate() {
                 let passes = self.pass_cover[s] as usize;
-                let (max_sum, max_weight) = self.strongest[s].strongest(trimmed_passes(passes));
-                let weight = terms[k] - max_weight;
-                if passes >= TRIMMED_MIN_PASSES && weight > 0.0 {
-                    let sum = self.sums[0][s] + self.sums[1][s] - max_sum;
-                    trimmed.push((sum / weight).max(0.0) * scale);
-                    trimmed_terms.push(weight);
-                } else {
-                    trimmed.push(0.0);
-                    trimmed_terms.push(0.0);
+                for (left_out, values, weights) in [
+                    (trimmed_passes(passes), &mut trimmed, &mut trimmed_terms),
+                    (2, &mut trimmed_two, &mut trimmed_two_terms),
+                ] {
+                    let (max_sum, max_weight) = self.strongest[s].strongest(left_out);
+                    let weight = terms[k] - max_weight;
+                    if passes >= TRIMMED_MIN_PASSES && weight > 0.0 {
+                        let sum = self.sums[0][s] + self.sums[1][s] - max_sum;
+                        values.push((sum / weight).max(0.0) * scale);
+                        weights.push(weight);
+                    } else {
+                        values.push(0.0);
+                        weights.push(0.0);
+                    }
                 }
             }
         }
@@ -765,6 +781,8 @@ impl HistogramAccumulator {
             test,
             trimmed,
             trimmed_terms,
+            trimmed_two,
+            trimmed_two_terms,
         })
     }
 }
@@ -1105,20 +1123,26 @@ mod tests {
                 .collect();
             if ranked.len() < TRIMMED_MIN_PASSES {
                 assert_eq!(h.trimmed_terms[k], 0.0);
+                assert_eq!(h.trimmed_two_terms[k], 0.0);
                 continue;
             }
-            // Weakest first; keep all but the strongest `trimmed_passes`.
+            // Weakest first; keep all but the strongest `trimmed_passes`, and all but two.
             ranked.sort_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)));
-            let keep = ranked.len() - trimmed_passes(ranked.len());
-            let (s, w) = ranked[..keep]
-                .iter()
-                .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-            let want = s / w / (peak * peak);
-            assert!(
-                (h.trimmed[k] - want).abs() < 1e-9 * want.max(1.0),
-                "band {k}"
-            );
-            assert_eq!(h.trimmed_terms[k], w);
+            for (left_out, values, terms) in [
+                (trimmed_passes(ranked.len()), &h.trimmed, &h.trimmed_terms),
+                (2, &h.trimmed_two, &h.trimmed_two_terms),
+            ] {
+                let keep = ranked.len() - left_out;
+                let (s, w) = ranked[..keep]
+                    .iter()
+                    .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+                let want = s / w / (peak * peak);
+                assert!(
+                    (values[k] - want).abs() < 1e-9 * want.max(1.0),
+                    "band {k}, {left_out} left out"
+                );
+                assert_eq!(terms[k], w);
+            }
             checked[ranked.len()] += 1;
         }
         assert!(checked[3] > 5 && checked[5] > 10, "{checked:?}");

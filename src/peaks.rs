@@ -113,6 +113,18 @@
 //! from `unidentified` to a wrong type); α = 0.01 removed two false alarms but lost an outer
 //! race and two `unidentified` verdicts of non-isolable cases.
 //!
+//! On three or four passes the trimmed band leaves one pass out, so a coincidence of two
+//! one-off impulses keeps the weaker one, at a z of its own. Where the record's one-off
+//! impulses are frequent enough for that to be expected somewhere
+//! ([`crate::consistency::PassConsistency::two_impulse_coincidences`] above
+//! [`PeakConfig::two_out_coincidences`], default 0.5), the diagnosis leaves two out from three
+//! passes on ([`PeakConfig::two_out_from_passes`], [`AngleHistogram::trimmed_two`]): the pass
+//! that remains must show the hit. Measured (2026-12-22), against the same build with the rule
+//! off: dev 300 isolation 0.62 → 0.62, detection 0.82 → 0.80, false alarms 0.08 → 0.03,
+//! `unidentified` for non-isolable 0.72 → 0.70; the simulator's dev set (200, `--set sim-dev`)
+//! 0.45 → 0.47, 0.73 → 0.71, 0.24 → 0.12, 0.70 → 0.67. On records without frequent impulses
+//! nothing changes: the one-off rate there is that of noise and of a fault's own one-off hits.
+//!
 //! # Recurrence of a peak
 //! Each peak records whether a check could test it ([`Recurrence`]): `Verified` where both
 //! directions or at least three passes cover its band, `Unchecked` where neither does although
@@ -191,6 +203,23 @@ pub struct PeakConfig {
     /// term is a maximum), so a fixed z of 2 is reached by many noise bands, and so by the
     /// weaker impulse of a coincidence. 0 turns this part off. Default 0.05.
     pub strongest_pass_out_alpha: f64,
+    /// Recurrence with the strongest passes left out: bands that at least this many passes
+    /// cover leave two out ([`AngleHistogram::trimmed_two`]), fewer leave
+    /// [`crate::histogram::trimmed_passes`] out. Default 5 (the histogram's own choice: two
+    /// of five or more). [`crate::diagnose`] lowers it to 3 where the record's one-off
+    /// impulses are frequent enough that two of them strike one band (see
+    /// `two_out_coincidences`).
+    pub two_out_from_passes: u32,
+    /// Where the expected number of bands in which two one-off impulses of different passes
+    /// coincide ([`crate::consistency::PassConsistency::two_impulse_coincidences`], `E₂`)
+    /// exceeds this, [`crate::diagnose`] leaves two passes out from three on
+    /// (`two_out_from_passes` = 3): leaving one out keeps the other impulse, and the band
+    /// stays a group. Default 0.5: a coincidence about as likely as not. `E₂` counts the
+    /// one-off hits of a fault too (a ball spall that faces a race on one pass of several),
+    /// which is why the limit is not the family-wise α: on the dev set (300 cases) α = 0.01
+    /// took false alarms from 0.08 to 0.03 but detection from 0.82 to 0.78; 0.5 keeps the
+    /// false alarms at 0.03 with detection 0.80. `f64::INFINITY` turns it off.
+    pub two_out_coincidences: f64,
     /// Cross-pass consistency, applied by [`require_consistency`] (see
     /// [`crate::consistency`]). Default [`ConsistencyConfig::default`].
     pub pass_consistency: ConsistencyConfig,
@@ -216,6 +245,8 @@ impl Default for PeakConfig {
             strongest_pass_out_z: 2.0,
             strongest_pass_out_ratio: 0.4,
             strongest_pass_out_alpha: 0.05,
+            two_out_from_passes: 5,
+            two_out_coincidences: 0.5,
             pass_consistency: ConsistencyConfig::default(),
             independent_per_term: f64::INFINITY,
         }
@@ -847,19 +878,36 @@ fn standardise(
 /// Robust z-scores of the histogram with each band's strongest pass left out
 /// ([`AngleHistogram::trimmed`]), `None` where fewer than three passes cover the band, it is
 /// poorly covered, or the statistic keeps no trimmed values.
-fn trimmed_z(h: &AngleHistogram, min_count: f64, half: usize) -> Vec<Option<f64>> {
+fn trimmed_z(h: &AngleHistogram, two_from: u32, min_count: f64, half: usize) -> Vec<Option<f64>> {
     let n = h.len();
     if h.trimmed.len() != n || h.trimmed_terms.len() != n {
         return vec![None; n];
     }
     let tested: Vec<usize> = (0..n)
-        .filter(|&k| h.trimmed_terms[k] > 0.0 && h.counts[k] as f64 >= min_count)
+        .filter(|&k| trimmed_at(h, two_from, k).1 > 0.0 && h.counts[k] as f64 >= min_count)
         .collect();
     // Fewer bands than a baseline window: no robust scale to speak of.
     if tested.len() < 7 {
         return vec![None; n];
     }
-    standardise(n, &tested, |k| h.trimmed[k], |k| h.trimmed_terms[k], half)
+    standardise(
+        n,
+        &tested,
+        |k| trimmed_at(h, two_from, k).0,
+        |k| trimmed_at(h, two_from, k).1,
+        half,
+    )
+}
+
+/// Band `k`'s value and terms with its strongest passes left out: two of them where at least
+/// `two_from` passes cover it ([`AngleHistogram::trimmed_two`]), else
+/// [`crate::histogram::trimmed_passes`] ([`AngleHistogram::trimmed`]). `h` holds trimmed
+/// values.
+fn trimmed_at(h: &AngleHistogram, two_from: u32, k: usize) -> (f64, f64) {
+    match (h.trimmed_two.get(k), h.trimmed_two_terms.get(k)) {
+        (Some(&v), Some(&t)) if h.passes[k] >= two_from => (v, t),
+        _ => (h.trimmed[k], h.trimmed_terms[k]),
+    }
 }
 
 /// [`pass_peak_thresholds`] of the given `bands` (each of `terms_of(band)` terms, all sharing
@@ -884,7 +932,13 @@ pub(crate) fn pass_peak_thresholds_by_band(
 /// [`trimmed_z`]) at tail probability `p`: the pass-peak law of its remaining terms
 /// ([`pass_peak_thresholds`]); `-inf` where the band has no trimmed value, or for other
 /// statistics.
-fn trimmed_thresholds(h: &AngleHistogram, trimmed: &[Option<f64>], n: f64, p: f64) -> Vec<f64> {
+fn trimmed_thresholds(
+    h: &AngleHistogram,
+    two_from: u32,
+    trimmed: &[Option<f64>],
+    n: f64,
+    p: f64,
+) -> Vec<f64> {
     if h.statistic != BandStatistic::PassPeak || p.is_nan() || p <= 0.0 {
         return vec![f64::NEG_INFINITY; trimmed.len()];
     }
@@ -894,7 +948,7 @@ fn trimmed_thresholds(h: &AngleHistogram, trimmed: &[Option<f64>], n: f64, p: f6
     pass_peak_thresholds_by_band(
         trimmed.len(),
         &bands,
-        |k| h.trimmed_terms[k].round().max(1.0) as u32,
+        |k| trimmed_at(h, two_from, k).1.round().max(1.0) as u32,
         n,
         p,
         f64::NEG_INFINITY,
@@ -1055,7 +1109,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     };
     let check_trimmed = cfg.strongest_pass_out_z > f64::NEG_INFINITY;
     let trimmed = if check_trimmed {
-        trimmed_z(h, min_count, half)
+        trimmed_z(h, cfg.two_out_from_passes, min_count, half)
     } else {
         Vec::new()
     };
@@ -1073,6 +1127,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     {
         trimmed_thresholds(
             h,
+            cfg.two_out_from_passes,
             &trimmed,
             cfg.independent_per_term,
             (cfg.strongest_pass_out_alpha / candidates as f64).min(0.5),
@@ -1717,8 +1772,8 @@ mod tests {
             let (mut over, mut total) = (0usize, 0usize);
             for seed in 1..=20 {
                 let h = built_passes_hist(&dirs, rayleigh, 700 + seed, |_, _, _| 0.0);
-                let trimmed = trimmed_z(&h, 1.0, 15);
-                let thr = trimmed_thresholds(&h, &trimmed, f64::INFINITY, p);
+                let trimmed = trimmed_z(&h, 5, 1.0, 15);
+                let thr = trimmed_thresholds(&h, 5, &trimmed, f64::INFINITY, p);
                 for (z, t) in trimmed.iter().zip(&thr) {
                     if let Some(z) = z {
                         total += 1;
@@ -1763,6 +1818,40 @@ mod tests {
             recurs_without_strongest_pass(1, &[None, None, None], &[0.0; 3], 2.0),
             None
         );
+    }
+
+    /// Three passes: a hit at 50.3° on each, and two impulses, twice its height, that strike
+    /// 120.3° on the first two passes (one each way, so the direction check passes too).
+    /// Leaving one pass out keeps the second impulse and the band stays a group; leaving two
+    /// out (`two_out_from_passes` = 3) drops it and keeps the hit.
+    #[test]
+    fn leaving_two_passes_out_drops_a_two_impulse_coincidence() {
+        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
+        let dirs = [Direction::Forward, Direction::Reverse, Direction::Forward];
+        for seed in 1..6 {
+            let h = built_passes_hist(&dirs, rayleigh, 40 + seed, |p, _, a| {
+                let near = |c: f64| (a - c).abs() < 0.05;
+                if near(50.3) {
+                    6.0
+                } else if p < 2 && near(120.3) {
+                    12.0
+                } else {
+                    0.0
+                }
+            });
+            let one_out = find(&h, &PeakConfig::default());
+            assert!(group_near(&one_out, 50.5), "{seed}: {:?}", one_out.groups);
+            assert!(group_near(&one_out, 120.5), "{seed}: {:?}", one_out.groups);
+            let two_out = find(
+                &h,
+                &PeakConfig {
+                    two_out_from_passes: 3,
+                    ..PeakConfig::default()
+                },
+            );
+            assert!(group_near(&two_out, 50.5), "{seed}: {:?}", two_out.groups);
+            assert!(!group_near(&two_out, 120.5), "{seed}: {:?}", two_out.groups);
+        }
     }
 
     #[test]

@@ -1233,6 +1233,8 @@ mod tests {
             test: values.to_vec(),
             trimmed: Vec::new(),
             trimmed_terms: Vec::new(),
+            trimmed_two: Vec::new(),
+            trimmed_two_terms: Vec::new(),
         }
     }
 

@@ -72,8 +72,9 @@
 //! environment variables `EVAL_NO_SLIP`, `EVAL_NO_SPUR` and `EVAL_NO_HUM` set every case's
 //! slip, spurious-impulse rate or hum to 0 (the other draws unchanged). `EXP_MIN_RISE=R`,
 //! `EXP_COMP_MARGIN=M` and `EXP_MIN_PROM=P` override the companion search's rise floor and z
-//! margin and the peak stage's prominence floor, and `EXP_NO_HIT_SPECTRUM` turns the band
-//! search's hit-spectrum stage off. With `--verbose` each group's cross-pass count carries its
+//! margin and the peak stage's prominence floor, `EXP_NO_HIT_SPECTRUM` turns the band
+//! search's hit-spectrum stage off, and `EXP_NO_TWO_OUT` the peak stage's two-passes-out rule
+//! for records of frequent one-off impulses. With `--verbose` each group's cross-pass count carries its
 //! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined), and the summary
 //! ends with how the verdicts of the cases that cannot be isolated split (the simulated fault
 //! is known, so a typed verdict can be checked).
@@ -166,6 +167,9 @@ fn settings(geometry: BearingGeometry, statistic: BandStatistic) -> DiagnoseConf
     }
     if let Some(v) = env_f64("EXP_MIN_PROM") {
         cfg.peaks.min_prominence = v;
+    }
+    if std::env::var_os("EXP_NO_TWO_OUT").is_some() {
+        cfg.peaks.two_out_coincidences = f64::INFINITY;
     }
     if std::env::var_os("EXP_NO_HIT_SPECTRUM").is_some() {
         cfg.band_search.hit_spectrum = false;
