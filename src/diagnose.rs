@@ -1139,7 +1139,16 @@ mod tests {
             let i = at(&rec, pass, deg);
             knock(&mut rec, i);
         }
+        // The four knocks are one-off impulses frequent enough on four passes that two are
+        // expected to coincide somewhere: by default two passes are left out, and the
+        // coincidence is no group at all.
         let d = diagnose(&rec, &DiagnoseConfig::new(cfg.geometry)).unwrap();
+        assert!(d.peaks.groups.is_empty(), "{:?}", d.peaks.groups);
+        assert_eq!(d.verdict, Verdict::None);
+        // With one pass left out it stays a group, and the companion gate must hold.
+        let mut one_out = DiagnoseConfig::new(cfg.geometry);
+        one_out.peaks.two_out_coincidences = f64::INFINITY;
+        let d = diagnose(&rec, &one_out).unwrap();
         let lone = match d.peaks.groups.as_slice() {
             [g] => g,
             other => panic!("{} groups: {}", other.len(), d.explanation),
