@@ -34,6 +34,16 @@
 //!
 //! The ground truth is the synthetic set's rule ([`super::truth_of`]) on the hits' angles and
 //! peaks.
+//!
+//! # Known failure
+//! `sim-heldout` case 8000089 (an inner-race spall, a ±144° sine of 40 s at 20 kHz) stops the
+//! solver at t = 10.15 s, just after the first reversal: two contact switching functions flip
+//! sign at every step of about 10⁻¹² s (a contact that chatters with the paper's linear contact
+//! damping, whose force jumps when the contact closes), and the error test fails on every
+//! other step. Reproduce with `angle-diag simulate --profile sine:143.675:0.0249804
+//! --duration 11 --sample-rate 20000 --params P.toml`, `P.toml` holding the case's
+//! `[[faults]]` (inner race at 0.97964 rad, 0.047919 rad wide). The set reports it as an
+//! error; the simulator needs a guard against such chattering.
 
 use angle_diag::diagnose::diagnose;
 use angle_diag::histogram::BandStatistic;
@@ -52,6 +62,11 @@ use super::{settings, truth_of, Draw, Outcome, Truth};
 const OUTER_DEG: f64 = 102.0;
 /// How long after a crossing its hit is read, s.
 const HIT_WINDOW_S: f64 = 0.02;
+/// The solver's work budget per case: about 30 times what the longest cases need (80 s of
+/// motion take about 10⁵ attempts). A case that exhausts it is reported as an error of the
+/// set; the default budget (5 × 10⁷) spent a quarter of an hour on one (a contact that
+/// chatters at a reversal, see the module docs).
+const MAX_SOLVER_ATTEMPTS: u64 = 3_000_000;
 
 /// One drawn case of the simulator set.
 #[derive(Debug, Clone)]
@@ -73,7 +88,10 @@ pub(super) struct SimCase {
 /// Draws case `seed` (see the module docs).
 pub(super) fn draw(seed: u64) -> SimCase {
     let mut d = Draw(seed.wrapping_mul(0x9FB2_1C65_1E98_DF25) ^ 0x2F5B_3C1D_6E4A_8B07);
-    let mut params = SimParams::default();
+    let mut params = SimParams {
+        max_solver_attempts: MAX_SOLVER_ATTEMPTS,
+        ..SimParams::default()
+    };
     let fault = if d.chance(0.2) {
         None
     } else {
