@@ -233,6 +233,20 @@ impl Draw {
     fn chance(&mut self, p: f64) -> bool {
         self.unit() < p
     }
+    /// An SNR level and a value in it (see the module docs): 1.5–2 (p 0.15), 2–4 (0.30),
+    /// 4–8 (0.30), 8–12 (0.25), uniform within the level.
+    fn snr(&mut self) -> (&'static str, f64) {
+        let u = self.unit();
+        if u < 0.15 {
+            ("1.5-2", self.range(1.5, 2.0))
+        } else if u < 0.45 {
+            ("2-4", self.range(2.0, 4.0))
+        } else if u < 0.75 {
+            ("4-8", self.range(4.0, 8.0))
+        } else {
+            ("8-12", self.range(8.0, 12.0))
+        }
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Debug)]
@@ -380,16 +394,7 @@ fn draw_case(seed: u64, bearings: Bearings) -> Case {
     };
     // Keep recordings within a few million samples.
     cfg.duration_s = duration.clamp(2.0, 4.0e6 / cfg.sample_rate_hz);
-    let u = d.unit();
-    let (snr_level, snr) = if u < 0.15 {
-        ("1.5-2", d.range(1.5, 2.0))
-    } else if u < 0.45 {
-        ("2-4", d.range(2.0, 4.0))
-    } else if u < 0.75 {
-        ("4-8", d.range(4.0, 8.0))
-    } else {
-        ("8-12", d.range(8.0, 12.0))
-    };
+    let (snr_level, snr) = d.snr();
     cfg.snr = snr;
     cfg.slip = d.range(0.0, MAX_SLIP);
     cfg.slip_variation = d.range(0.0, 0.8);

@@ -168,16 +168,7 @@ pub(super) fn draw(seed: u64) -> SimCase {
             (revs * 60.0 / rpm).min(60.0),
         )
     };
-    let v = d.unit();
-    let (snr_level, snr) = if v < 0.15 {
-        ("1.5-2", d.range(1.5, 2.0))
-    } else if v < 0.45 {
-        ("2-4", d.range(2.0, 4.0))
-    } else if v < 0.75 {
-        ("4-8", d.range(4.0, 8.0))
-    } else {
-        ("8-12", d.range(8.0, 12.0))
-    };
+    let (snr_level, snr) = d.snr();
     let spurious_per_s = if d.chance(0.5) {
         d.range(0.0, 1.0)
     } else {
