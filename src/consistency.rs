@@ -184,8 +184,9 @@ pub struct PassConsistency {
     /// `E₂ = Σ_b C(n_b, 2) ((2r + 1) p_e)²` over the bands of three or four passes: the
     /// expected number of such bands in which two one-off impulses of different passes
     /// strike within ± `r` of each other. Leaving the strongest pass out does not remove
-    /// such a coincidence, so where `E₂` exceeds α the diagnosis leaves two out there (see
-    /// the module docs).
+    /// such a coincidence, so where `E₂` exceeds
+    /// [`crate::peaks::PeakConfig::two_out_coincidences`] the diagnosis leaves two out there
+    /// (see the module docs).
     pub two_impulse_coincidences: f64,
 }
 
