@@ -1772,8 +1772,9 @@ mod tests {
             let (mut over, mut total) = (0usize, 0usize);
             for seed in 1..=20 {
                 let h = built_passes_hist(&dirs, rayleigh, 700 + seed, |_, _, _| 0.0);
-                let trimmed = trimmed_z(&h, 5, 1.0, 15);
-                let thr = trimmed_thresholds(&h, 5, &trimmed, f64::INFINITY, p);
+                let two_from = PeakConfig::default().two_out_from_passes;
+                let trimmed = trimmed_z(&h, two_from, 1.0, 15);
+                let thr = trimmed_thresholds(&h, two_from, &trimmed, f64::INFINITY, p);
                 for (z, t) in trimmed.iter().zip(&thr) {
                     if let Some(z) = z {
                         total += 1;

@@ -51,7 +51,7 @@ use angle_diag::sim::params::{Drive, Fault, FaultSite, SimParams};
 use angle_diag::sim::profile::SpeedProfile;
 use angle_diag::sim::{self, SimOutput};
 use angle_diag::{FaultKind, Recording};
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -288,18 +288,14 @@ pub(super) fn render(case: &SimCase) -> Result<Rendered, String> {
         let kp = peak(&kernel);
         let mut t = 0.0;
         loop {
-            let u: f64 = rand::RngExt::random_range(&mut rng, f64::MIN_POSITIVE..1.0);
+            let u: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
             t += -u.ln() / case.spurious_per_s;
             let start = (t * fs).round() as usize;
             if start >= n {
                 break;
             }
-            let size: f64 = rand::RngExt::random_range(&mut rng, 0.0..=2.0);
-            let sign = if rand::RngExt::random_bool(&mut rng, 0.5) {
-                1.0
-            } else {
-                -1.0
-            };
+            let size: f64 = rng.random_range(0.0..=2.0);
+            let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
             let scale = sign * size * reference_peak / kp;
             for (a, k) in accel[start..].iter_mut().zip(&kernel) {
                 *a += scale * k;
@@ -308,7 +304,7 @@ pub(super) fn render(case: &SimCase) -> Result<Rendered, String> {
         }
     }
     let phases: Vec<f64> = (0..5)
-        .map(|_| rand::RngExt::random_range(&mut rng, 0.0..std::f64::consts::TAU))
+        .map(|_| rng.random_range(0.0..std::f64::consts::TAU))
         .collect();
     for (i, a) in accel.iter_mut().enumerate() {
         let t = i as f64 / fs;
