@@ -834,3 +834,95 @@ fn load_dependent_friction_runs_end_to_end() {
         "{viscous} {friction}"
     );
 }
+
+/// sim-heldout case 8000089: an inner-race spall whose edge meets ball 5 just after the first
+/// reversal of a ±144° sine. Under the paper's step edge and linear damping the ball is held on
+/// the edge (its contact and its spall window flip at every step of about 1e-12 s).
+fn ball_on_the_edge() -> (SimParams, SpeedProfile) {
+    let p = SimParams {
+        sample_rate_hz: 20_000.0,
+        faults: vec![Fault {
+            kind: FaultSite::InnerRace,
+            position_rad: 0.9796367683963921,
+            width_rad: 0.04791870580925048,
+            depth_m: 1e-3,
+            ball: 0,
+        }],
+        ..SimParams::default()
+    };
+    let profile = SpeedProfile::Sinusoid {
+        amplitude_deg: 143.67469100807708,
+        frequency_hz: 0.024980420535689676,
+    };
+    (p, profile)
+}
+
+#[test]
+#[ignore = "about 20 s in release (minutes in debug); .ci/run runs it with --ignored"]
+fn a_ball_held_on_a_step_edge_is_a_named_chattering_error_and_the_named_remedy_runs() {
+    let (p, profile) = ball_on_the_edge();
+    let t0 = std::time::Instant::now();
+    let err = simulate(&p, &profile, 11.0, |_| {}).unwrap_err();
+    // It stops where the ball reached the edge, in seconds of work rather than at the attempt
+    // budget (5e7 attempts, about 25 minutes).
+    match &err {
+        SimError::Chattering {
+            time_s, watched, ..
+        } => {
+            assert!((time_s - 10.1508).abs() < 1e-3, "{time_s}");
+            assert!(
+                watched.contains("ball 5's inner-race contact")
+                    && watched.contains("the edge of inner-race spall 0 (ball 5"),
+                "{watched}"
+            );
+        }
+        other => panic!("expected chattering, got {other}"),
+    }
+    let message = err.to_string();
+    assert!(
+        message.contains("hunt_crossley") && message.contains("ramp"),
+        "{message}"
+    );
+    assert!(t0.elapsed().as_secs() < 120, "{:?}", t0.elapsed());
+    // The remedy the message names runs through the same spot, and the hits before it are the
+    // step edge's.
+    let smooth = SimParams {
+        spall_edge: angle_diag::sim::params::SpallEdge::Ramp { fraction: 1e-6 },
+        contact_damping_law: angle_diag::sim::params::ContactDamping::HuntCrossley {
+            chi_s_per_m: 1.5,
+        },
+        ..p.clone()
+    };
+    let out = simulate(&smooth, &profile, 11.0, |_| {}).unwrap();
+    assert_eq!(out.recording.accel.len(), 220_000);
+    // Every hit of the step edge before the reversal has its twin (same ball, same edge,
+    // within 0.1 ms); the regularised run may add crossings only where the ball dwells on the
+    // edge, within 0.1° of the stroke's end.
+    let step = simulate(&p, &profile, 10.0, |_| {}).unwrap();
+    let before = |o: &angle_diag::sim::SimOutput| -> Vec<Impact> {
+        o.impacts
+            .iter()
+            .filter(|i| i.time_s < 10.0)
+            .copied()
+            .collect()
+    };
+    let (a, b) = (before(&step), before(&out));
+    assert!(a.len() >= 4, "{a:?}");
+    for i in &a {
+        assert!(
+            b.iter().any(|j| j.ball == i.ball
+                && j.edge == i.edge
+                && (j.time_s - i.time_s).abs() < 1e-4),
+            "{i:?} has no twin in {b:?}"
+        );
+    }
+    for j in &b {
+        let twin = a
+            .iter()
+            .any(|i| j.ball == i.ball && j.edge == i.edge && (j.time_s - i.time_s).abs() < 1e-4);
+        assert!(
+            twin || j.shaft_angle_deg > 143.57,
+            "{j:?} is new, away from the stroke's end"
+        );
+    }
+}

@@ -37,6 +37,19 @@
 //!   is accepted, so the Jacobian (taken at the start of the step) matches the active set
 //!   everywhere but in that sliver. After such an event step the solver resumes with the step
 //!   size that first met the event rather than growing back from the short step.
+//! - Chattering: where the right-hand side jumps across a switching surface and both sides push
+//!   the state back onto it (a Filippov sliding mode: a ball sitting on a step-edged spall's
+//!   rim, or a contact that closes at zero load under linear damping), no step longer than a
+//!   rounding error passes the error test and the pattern flips back and forth at every step.
+//!   The solver watches [`Rodas4Options::chatter_attempts`] attempts in 25 windows: when each
+//!   window advances less than `event_step_s / 100` per attempt on average while some
+//!   switching function changes sign on 1 % of its attempts or more, it stops with
+//!   [`SolverError::Chattering`], naming those functions, instead of spending the whole
+//!   attempt budget at a crawl. On the case that showed it (a ball on an inner-race spall's
+//!   step edge at a reversal, linear damping) the crawl was 2.5e-11 s per attempt, hours of
+//!   wall time for the milliseconds the ball sat there. Regularised contacts (a ramped edge,
+//!   Hunt–Crossley damping) pass the same spot at 2e-11 to 1e-8 s per attempt, but only for a
+//!   few windows in a row, so they are let through.
 //!
 //! # Why hand-written
 //!
@@ -127,6 +140,12 @@ pub struct Rodas4Options {
     pub event_step_s: f64,
     /// Maximum number of step attempts per call of [`Rodas4::solve`]. Default 50 000 000.
     pub max_attempts: u64,
+    /// The run of step attempts watched for chattering, in 25 windows: when every window
+    /// advances less than `event_step_s / 100` per attempt while a switching function flips on
+    /// 1 % of its attempts or more, the solver stops with [`SolverError::Chattering`].
+    /// Default 500 000, about 15 s of the bearing model's work (an event located in the
+    /// ordinary way takes a few attempts and flips its function once).
+    pub chatter_attempts: u64,
 }
 
 impl Default for Rodas4Options {
@@ -139,6 +158,7 @@ impl Default for Rodas4Options {
             min_step_s: 1e-15,
             event_step_s: 1e-8,
             max_attempts: 50_000_000,
+            chatter_attempts: 500_000,
         }
     }
 }
@@ -196,6 +216,23 @@ pub enum SolverError {
     Interrupted {
         /// End of the last accepted step, s.
         time_s: f64,
+    },
+    /// The active set chatters: a sliding mode on a switching surface (see the module docs).
+    #[error(
+        "the active set chatters at t = {time_s} s: switching functions {events:?} flipped back \
+         and forth while {attempts} step attempts advanced only {time_advanced_s:e} s (a \
+         sliding mode on a discontinuity of the right-hand side)"
+    )]
+    Chattering {
+        /// Time of the last accepted step, s.
+        time_s: f64,
+        /// Indices of the switching functions that changed sign on 1 % of the last window's
+        /// attempts or more.
+        events: Vec<usize>,
+        /// The attempts watched ([`Rodas4Options::chatter_attempts`]).
+        attempts: u64,
+        /// The time they advanced, s: less than `attempts × event_step_s / 100`.
+        time_advanced_s: f64,
     },
     /// Too many step attempts.
     #[error("gave up after {attempts} step attempts at t = {time_s} s")]
@@ -337,6 +374,8 @@ pub struct Rodas4 {
     g1: Vec<f64>,
     /// Switching functions and state at a trial time inside a step (event location).
     gtmp: Vec<f64>,
+    /// Sign changes per switching function during a run of short attempts.
+    flips: Vec<u64>,
     ydense: Vec<f64>,
     rhsb: Vec<f64>,
     linear: StageSolver,
@@ -380,6 +419,13 @@ impl Rodas4 {
                 });
             }
         }
+        if opts.chatter_attempts < CHATTER_WINDOWS {
+            return Err(SolverError::Setting {
+                name: "chatter_attempts",
+                value: opts.chatter_attempts as f64,
+                expected: "at least 25 (it is watched in 25 windows)",
+            });
+        }
         if opts.max_step_s.is_nan() || opts.max_step_s <= 0.0 {
             return Err(SolverError::Setting {
                 name: "max_step_s",
@@ -402,6 +448,7 @@ impl Rodas4 {
             g0: Vec::new(),
             g1: Vec::new(),
             gtmp: Vec::new(),
+            flips: Vec::new(),
             ydense: v(),
             rhsb: vec![0.0; n],
             linear: StageSolver::new(n, None),
@@ -505,6 +552,16 @@ impl Rodas4 {
         let mut last_accepted: Option<(f64, f64)> = None;
         // The step size that first met the event being located, to resume with after it.
         let mut pre_event_step: Option<f64> = None;
+        // Chattering watch, over windows of 1/CHATTER_WINDOWS of `chatter_attempts` attempts:
+        // the time at the window's start, how often each switching function changed sign on
+        // the steps accepted in it, and how many windows in a row crawled.
+        let window = (self.opts.chatter_attempts / CHATTER_WINDOWS).max(1);
+        let mut window_attempts = 0u64;
+        let mut crawling_windows = 0u64;
+        let mut window_start = t;
+        let mut crawl_start = t;
+        self.flips.clear();
+        self.flips.resize(ne, 0);
 
         while t < t_end {
             while next_stop < stops.len() && stops[next_stop] <= t {
@@ -530,6 +587,31 @@ impl Rodas4 {
                 });
             }
             attempts += 1;
+            window_attempts += 1;
+            if window_attempts > window {
+                // The window is complete: did it crawl (advance less than event_step_s / 100 per
+                // attempt) while some switching function flipped on 1 % of them or more?
+                let slow = t - window_start < window as f64 * 1e-2 * self.opts.event_step_s;
+                let often = (window / 100).max(2);
+                let events: Vec<usize> = (0..ne).filter(|&i| self.flips[i] >= often).collect();
+                if slow && !events.is_empty() {
+                    crawling_windows += 1;
+                    if crawling_windows == CHATTER_WINDOWS {
+                        return Err(SolverError::Chattering {
+                            time_s: t,
+                            events,
+                            attempts: CHATTER_WINDOWS * window,
+                            time_advanced_s: t - crawl_start,
+                        });
+                    }
+                } else {
+                    crawling_windows = 0;
+                    crawl_start = t;
+                }
+                window_attempts = 1;
+                window_start = t;
+                self.flips.fill(0);
+            }
             if need_jac {
                 problem.rhs(t, y, &mut self.f0);
                 stats.rhs_evals += 1;
@@ -629,6 +711,13 @@ impl Rodas4 {
             }
             // Accept.
             stats.steps += 1;
+            if ne > 0 {
+                for (i, count) in self.flips.iter_mut().enumerate() {
+                    if (self.g0[i] > 0.0) != (self.g1[i] > 0.0) {
+                        *count += 1;
+                    }
+                }
+            }
             let pre_event = pre_event_step.take();
             let t1 = if hit_stop { stop } else { t + h };
             {
@@ -781,6 +870,9 @@ impl Rodas4 {
         true
     }
 }
+
+/// The windows a run of [`Rodas4Options::chatter_attempts`] is watched in.
+const CHATTER_WINDOWS: u64 = 25;
 
 /// y += a x.
 fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
@@ -1037,6 +1129,71 @@ mod tests {
         // are not cut down to the event step.
         assert!(st.event_rejected >= 1 && st.event_rejected <= 4, "{st:?}");
         assert!(st.steps < 60, "{st:?}");
+    }
+
+    /// y' = −F sign(y): y falls onto 0 at t = y0 / F and would stay there, but each side of
+    /// the surface pushes y across it (a sliding mode, like a ball on a step-edged spall rim).
+    struct Sliding {
+        force: f64,
+    }
+    impl OdeProblem for Sliding {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = if y[0] > 0.0 { -self.force } else { self.force };
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], jac: &mut DMatrix<f64>, dfdt: &mut [f64]) {
+            jac[(0, 0)] = 0.0;
+            dfdt[0] = 0.0;
+        }
+        fn event_count(&self) -> usize {
+            1
+        }
+        fn events(&self, _t: f64, y: &[f64], g: &mut [f64]) {
+            g[0] = y[0];
+        }
+    }
+
+    #[test]
+    fn a_sliding_mode_stops_with_a_chattering_error_not_at_the_attempt_budget() {
+        // F = 1e7 against atol 1e-6: a step across the surface errs by about F h, so only steps
+        // of ~1e-13 s pass, far below event_step_s / 100 = 1e-10 s, and each flips the sign.
+        let p = Sliding { force: 1e7 };
+        let mut s = Rodas4::new(Rodas4Options::with_tolerances(1e-6, vec![1e-6]), 1).unwrap();
+        let mut y = vec![1.0];
+        let mut last = 0.0;
+        let err = s
+            .solve(&p, 0.0, &mut y, 1.0, &[], |seg| last = seg.t1)
+            .unwrap_err();
+        match err {
+            SolverError::Chattering {
+                time_s,
+                events,
+                attempts,
+                time_advanced_s,
+            } => {
+                assert_eq!(events, vec![0]);
+                assert_eq!(attempts, Rodas4Options::default().chatter_attempts);
+                assert!(time_advanced_s < 500_000.0 * 1e-10, "{time_advanced_s}");
+                // It stopped where y reached the surface (t = 1e-7 s), not somewhere later.
+                assert!((time_s - 1e-7).abs() < 1e-8, "{time_s}");
+                assert_eq!(time_s, last);
+            }
+            other => panic!("expected chattering, got {other:?}"),
+        }
+        assert!(y[0].abs() < 1e-6, "{}", y[0]);
+        // The same problem with a weak force slides at steps of event_step_s or longer: slow, but
+        // not chattering by this measure, so it runs to the budget instead.
+        let mut o = Rodas4Options::with_tolerances(1e-6, vec![1e-6]);
+        o.max_attempts = 2 * o.chatter_attempts;
+        let mut s = Rodas4::new(o, 1).unwrap();
+        let mut y = vec![1e-3];
+        let weak = Sliding { force: 1.0 };
+        assert!(matches!(
+            s.solve(&weak, 0.0, &mut y, 1.0, &[], |_| {}),
+            Err(SolverError::TooManySteps { .. })
+        ));
     }
 
     #[test]

@@ -161,6 +161,24 @@ pub enum SimError {
         /// Simulated time reached, s.
         time_s: f64,
     },
+    /// The contacts chatter: a sliding mode on a discontinuity of the model (the solver's
+    /// [`SolverError::Chattering`], with its switching functions named).
+    #[error(
+        "the solver stopped at t = {time_s} s: {watched} switch back and forth at every step \
+         (a sliding mode at a step spall edge or at a contact closing under linear damping, \
+         which the model cannot be integrated through); a ramped spall edge \
+         (spall_edge = {{ shape = \"ramp\", fraction = 1e-6 }}) and Hunt–Crossley damping \
+         (contact_damping_law = {{ law = \"hunt_crossley\", chi_s_per_m = 1.5 }}) remove \
+         those discontinuities; state at the last accepted step: {state}"
+    )]
+    Chattering {
+        /// Time of the last accepted step, s.
+        time_s: f64,
+        /// The chattering switching functions, in words (see [`BearingModel::event_name`]).
+        watched: String,
+        /// A summary of the state at the last accepted step.
+        state: String,
+    },
     /// The solver could not go on.
     #[error("the solver stopped: {source}; state at the last accepted step: {state}")]
     Solver {
@@ -571,6 +589,22 @@ pub fn simulate_into(
                 source: SolverError::NonFinite { time_s, index: 0 },
                 state: state_summary(&model, &y),
             })
+        }
+        (
+            Err(SolverError::Chattering {
+                time_s, ref events, ..
+            }),
+            None,
+        ) => {
+            let names: Vec<String> = events
+                .iter()
+                .map(|&i| model.event_name(i).unwrap_or_else(|| format!("event {i}")))
+                .collect();
+            return Err(SimError::Chattering {
+                time_s,
+                watched: names.join(" and "),
+                state: state_summary(&model, &y),
+            });
         }
         (Err(source), None) => {
             return Err(SimError::Solver {

@@ -377,6 +377,37 @@ impl BearingModel {
         &self.windows
     }
 
+    /// What switching function `index` of [`OdeProblem::events`] watches, in words: a ball's
+    /// contact with a race (the first 2N, inner then outer for each ball), or that contact's
+    /// window on a spall. `None` past the last one.
+    pub fn event_name(&self, index: usize) -> Option<String> {
+        let contacts = 2 * self.n_balls;
+        if index < contacts {
+            let race = if index % 2 == 0 {
+                Race::Inner
+            } else {
+                Race::Outer
+            };
+            return Some(format!(
+                "ball {}'s {}-race contact",
+                index / 2,
+                race.as_str()
+            ));
+        }
+        let w = self.windows.get(index - contacts)?;
+        let site = match self.faults[w.fault].site {
+            FaultSite::OuterRace => "outer-race",
+            FaultSite::InnerRace => "inner-race",
+            FaultSite::Ball => "ball",
+        };
+        Some(format!(
+            "the edge of {site} spall {} (ball {}, {}-race contact)",
+            w.fault,
+            w.ball,
+            w.race.as_str()
+        ))
+    }
+
     /// The static-equilibrium state (positions; velocities zero).
     pub fn static_state(&self) -> Vec<f64> {
         let mut y = vec![0.0; 2 * self.nq];
