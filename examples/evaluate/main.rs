@@ -254,6 +254,9 @@ enum Truth {
     Fault(FaultKind),
     NotIsolable,
     Healthy,
+    /// The case could not be generated or simulated, so it has no truth; it counts only as
+    /// an error.
+    Unknown,
 }
 
 impl Truth {
@@ -264,6 +267,7 @@ impl Truth {
             Truth::Fault(FaultKind::Ball) => "ball",
             Truth::NotIsolable => "not isolable",
             Truth::Healthy => "healthy",
+            Truth::Unknown => "unknown (failed)",
         }
     }
 }
@@ -689,7 +693,7 @@ fn run_case(
         Ok(o) => o,
         Err(e) => {
             return Outcome {
-                truth: Truth::Healthy,
+                truth: Truth::Unknown,
                 fault: case.cfg.fault,
                 verdict: Err(format!("synth: {e}")),
                 motion: case.motion,
@@ -884,6 +888,8 @@ impl Tally {
                     self.false_alarm += 1;
                 }
             }
+            // Its verdict is always an error, counted above.
+            Truth::Unknown => {}
         }
     }
     fn row(&self, name: &str) -> String {
@@ -1024,8 +1030,14 @@ fn main() {
             recording: rec,
             hits,
             spurious,
+            regularised,
         } = sim::render(&case).expect("simulate");
         let geometry = case.params.geometry().expect("paper bearing");
+        if regularised {
+            println!(
+                "the run chattered: simulated again with a ramped edge and Hunt–Crossley damping"
+            );
+        }
         println!(
             "truth {:?}; {} crossings, {spurious} spurious impulses",
             truth_of(&hits, case.fault, &geometry),

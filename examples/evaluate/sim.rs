@@ -35,21 +35,23 @@
 //! The ground truth is the synthetic set's rule ([`super::truth_of`]) on the hits' angles and
 //! peaks.
 //!
-//! # Known failure
-//! `sim-heldout` case 8000089 (an inner-race spall, a ±144° sine of 40 s at 20 kHz) stops the
-//! solver at t = 10.15 s, just after the first reversal: two contact switching functions flip
-//! sign at every step of about 10⁻¹² s (a contact that chatters with the paper's linear contact
-//! damping, whose force jumps when the contact closes), and the error test fails on every
-//! other step. Reproduce with `angle-diag simulate --profile sine:143.675:0.0249804
-//! --duration 11 --sample-rate 20000 --params P.toml`, `P.toml` holding the case's
-//! `[[faults]]` (inner race at 0.97964 rad, 0.047919 rad wide). The set reports it as an
-//! error; the simulator needs a guard against such chattering.
+//! # Chattering cases are run again, regularised
+//! `sim-heldout` case 8000089 (an inner-race spall, a ±144° sine of 40 s at 20 kHz) holds
+//! ball 5 on the spall's step edge just after the first reversal (t = 10.15 s): its contact
+//! and its spall window flip at every step of about 10⁻¹² s, a sliding mode of the paper's
+//! step edge and linear damping. The solver stops such a run with a chattering error
+//! ([`angle_diag::sim::SimError::Chattering`]). A case that chatters is simulated again with
+//! the two regularisations that error names, a ramped edge (10⁻⁶ of the half-width) and
+//! Hunt–Crossley damping (χ = 1.5 s/m); its line says `regularised`. Reproduce with
+//! `angle-diag simulate --profile sine:143.67469100807708:0.024980420535689676 --duration 11
+//! --sample-rate 20000 --params P.toml`, `P.toml` holding the case's `[[faults]]` (inner race
+//! at 0.9796367683963921 rad, 0.04791870580925048 rad wide, depth 1e-3 m).
 
 use angle_diag::diagnose::diagnose;
 use angle_diag::histogram::BandStatistic;
-use angle_diag::sim::params::{Drive, Fault, FaultSite, SimParams};
+use angle_diag::sim::params::{ContactDamping, Drive, Fault, FaultSite, SimParams, SpallEdge};
 use angle_diag::sim::profile::SpeedProfile;
-use angle_diag::sim::{self, SimOutput};
+use angle_diag::sim::{self, SimError, SimOutput};
 use angle_diag::{FaultKind, Recording};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -64,8 +66,7 @@ const OUTER_DEG: f64 = 102.0;
 const HIT_WINDOW_S: f64 = 0.02;
 /// The solver's work budget per case: about 30 times what the longest cases need (80 s of
 /// motion take about 10⁵ attempts). A case that exhausts it is reported as an error of the
-/// set; the default budget (5 × 10⁷) spent a quarter of an hour on one (a contact that
-/// chatters at a reversal, see the module docs).
+/// set.
 const MAX_SOLVER_ATTEMPTS: u64 = 3_000_000;
 
 /// One drawn case of the simulator set.
@@ -245,13 +246,28 @@ fn impulse_kernel(case: &SimCase, out: &SimOutput) -> Result<Vec<f64>, String> {
     }
     let mut params = case.params.clone();
     params.faults = vec![Fault::reference(FaultSite::OuterRace)];
-    let reference = sim::simulate(&params, &case.profile, case.duration_s, |_| {})
-        .map_err(|e| format!("simulator (kernel): {e}"))?;
+    let (reference, _) = simulate(&params, case).map_err(|e| format!("simulator (kernel): {e}"))?;
     strongest_exit(&reference).ok_or_else(|| "no loaded exit to copy a kernel from".into())
 }
 
 fn peak(x: &[f64]) -> f64 {
     x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// Simulates `params` over the case's motion; a run that chatters is run again regularised
+/// (see the module docs), and the flag says so.
+fn simulate(params: &SimParams, case: &SimCase) -> Result<(SimOutput, bool), SimError> {
+    match sim::simulate(params, &case.profile, case.duration_s, |_| {}) {
+        Err(SimError::Chattering { .. }) => {
+            let smooth = SimParams {
+                spall_edge: SpallEdge::Ramp { fraction: 1e-6 },
+                contact_damping_law: ContactDamping::HuntCrossley { chi_s_per_m: 1.5 },
+                ..params.clone()
+            };
+            sim::simulate(&smooth, &case.profile, case.duration_s, |_| {}).map(|o| (o, true))
+        }
+        other => other.map(|o| (o, false)),
+    }
 }
 
 /// A simulated case, ready to diagnose.
@@ -262,12 +278,13 @@ pub(super) struct Rendered {
     pub hits: Vec<(f64, f64)>,
     /// Spurious impulses added.
     pub spurious: usize,
+    /// Whether the run chattered and was simulated again regularised.
+    pub regularised: bool,
 }
 
 /// Simulates the case and adds noise and disturbances.
 pub(super) fn render(case: &SimCase) -> Result<Rendered, String> {
-    let out = sim::simulate(&case.params, &case.profile, case.duration_s, |_| {})
-        .map_err(|e| format!("simulator: {e}"))?;
+    let (out, regularised) = simulate(&case.params, case).map_err(|e| format!("simulator: {e}"))?;
     let hits = hits(&out);
     let strongest = hits.iter().map(|h| h.1).fold(0.0, f64::max);
     let kernel = impulse_kernel(case, &out)?;
@@ -338,6 +355,7 @@ pub(super) fn render(case: &SimCase) -> Result<Rendered, String> {
         recording: rec,
         hits,
         spurious,
+        regularised,
     })
 }
 
@@ -349,28 +367,30 @@ pub(super) fn run(seed: u64, statistic: BandStatistic) -> Outcome {
         .geometry()
         .expect("the paper's bearing is valid");
     let rendered = render(&case);
-    let (truth, verdict, spurious) = match &rendered {
+    let (truth, verdict, spurious, regularised) = match &rendered {
         Ok(Rendered {
             recording: rec,
             hits,
             spurious,
+            regularised,
         }) => {
             let t = truth_of(hits, case.fault, &geometry);
             let v = diagnose(rec, &settings(geometry, statistic))
                 .map(|d| d.verdict)
                 .map_err(|e| e.to_string());
-            (t, v, *spurious)
+            (t, v, *spurious, *regularised)
         }
-        Err(e) => (Truth::Healthy, Err(e.clone()), 0),
+        Err(e) => (Truth::Unknown, Err(e.clone()), 0, false),
     };
     let line = format!(
-        "seed {seed:>7} {:<9} {} snr {:>5.2} fs {:>5.0} {:.1} s spur {spurious} hum {} truth {:<12} verdict {:?}",
+        "seed {seed:>7} {:<9} {} snr {:>5.2} fs {:>5.0} {:.1} s spur {spurious} hum {}{} truth {:<12} verdict {:?}",
         case.motion,
         if case.pot { "pot" } else { "deg" },
         case.snr,
         case.params.sample_rate_hz,
         case.duration_s,
         case.hum.map_or("-".to_string(), |h| format!("{:.1}", h.1)),
+        if regularised { " regularised" } else { "" },
         truth.label(),
         verdict
     );
