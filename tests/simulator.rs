@@ -762,7 +762,7 @@ fn a_solver_that_cannot_go_on_reports_time_and_state() {
     .unwrap_err();
     match &e {
         SimError::Solver {
-            source: SolverError::TooManySteps { time_s, attempts },
+            solver: SolverError::TooManySteps { time_s, attempts },
             state,
         } => {
             assert_eq!(*attempts, 40);

@@ -179,11 +179,12 @@ pub enum SimError {
         /// A summary of the state at the last accepted step.
         state: String,
     },
-    /// The solver could not go on.
-    #[error("the solver stopped: {source}; state at the last accepted step: {state}")]
+    /// The solver could not go on. Its error is part of this message, not a separate source,
+    /// so a printed error chain says it once.
+    #[error("the solver stopped: {solver}; state at the last accepted step: {state}")]
     Solver {
         /// The solver's error (it carries the time).
-        source: SolverError,
+        solver: SolverError,
         /// A summary of the state at the last accepted step.
         state: String,
     },
@@ -376,7 +377,7 @@ pub fn simulate(
 /// soon as the integrator has produced it; memory use does not grow with the duration.
 ///
 /// A sample that is not finite is never passed on: the run stops with
-/// [`SimError::Solver`] (source [`SolverError::NonFinite`]) at its time. When the sink breaks,
+/// [`SimError::Solver`] (holding [`SolverError::NonFinite`]) at its time. When the sink breaks,
 /// the run stops with [`SimError::Stopped`].
 pub fn simulate_into(
     params: &SimParams,
@@ -414,8 +415,8 @@ pub fn simulate_into(
         max_attempts: params.max_solver_attempts,
         ..Rodas4Options::default()
     };
-    let mut solver = Rodas4::new(opts, 2 * nq).map_err(|source| SimError::Solver {
-        source,
+    let mut solver = Rodas4::new(opts, 2 * nq).map_err(|solver| SimError::Solver {
+        solver,
         state: String::new(),
     })?;
 
@@ -586,7 +587,7 @@ pub fn simulate_into(
         (_, Some(Stop::Sink(time_s))) => return Err(SimError::Stopped { time_s }),
         (_, Some(Stop::NonFinite(time_s))) => {
             return Err(SimError::Solver {
-                source: SolverError::NonFinite { time_s, index: 0 },
+                solver: SolverError::NonFinite { time_s, index: 0 },
                 state: state_summary(&model, &y),
             })
         }
@@ -606,9 +607,9 @@ pub fn simulate_into(
                 state: state_summary(&model, &y),
             });
         }
-        (Err(source), None) => {
+        (Err(solver), None) => {
             return Err(SimError::Solver {
-                source,
+                solver,
                 state: state_summary(&model, &y),
             })
         }
