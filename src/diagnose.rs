@@ -1011,6 +1011,23 @@ fn explain(
         return text;
     }
     match m.verdict {
+        Verdict::None if groups.len() == 1 && !m.unrepeated_deg.is_empty() => {
+            let spoken_repeats: Vec<String> = crate::bearing::FaultKind::ALL
+                .iter()
+                .zip(&m.unrepeated_deg)
+                .map(|(f, d)| format!("{} {d:.0}°", spoken(*f)))
+                .collect();
+            format!(
+                "One peak group at {:.1}° rises above the noise floor, but no bearing fault \
+                 strikes once: within the {:.0}° of shaft angle covered, each would have \
+                 struck again on either side of it ({}), and nothing was seen there. It is \
+                 taken for a one-off transient, and no fault is named (confidence {:.2}).{orders}",
+                groups[0].angle_deg,
+                motion.coverage_deg,
+                spoken_repeats.join(", "),
+                ev.confidence
+            )
+        }
         Verdict::None if !groups.is_empty() => {
             let best = m.scores.first();
             format!(

@@ -49,6 +49,23 @@
 //! - inner race, 0.85: the spall turns with the shaft, 80° further round the bearing at every
 //!   hit, and often out of the load zone, so hits are expected to be missing.
 //!
+//! # A lone group the record should have seen again
+//! The paper's "one group: a fault of unknown type" holds for a stroke too short to show the
+//! next hit. Every fault strikes again, at about the same load, after a spacing of its own
+//! ([`FaultAngle::repeat_multiple`]): the outer race after one interval (the spall is fixed
+//! in the load zone, every ball meets it at the same load), a ball after two (the same race
+//! one ball turn later, the ball FTF × 86° further round the bearing), the inner race after
+//! the first multiple that brings the spall back within 45° of the same place (4 × 80.5° =
+//! 322° for the paper's bearing: the spall is loaded about once a turn). On one side the
+//! load is the same or higher. When the covered range holds those windows on *both* sides
+//! for *all three* faults and neither the histogram nor the targeted companion search
+//! ([`crate::companion`], which searches the multiples up to `max_multiple`) found a hit
+//! there, the group is one transient, not a fault: the verdict is [`Verdict::None`], and
+//! [`MatchResult::unrepeated_deg`] lists the spacings checked. A fault whose repeat multiple
+//! exceeds `max_multiple` (an inner race whose spall takes more than four intervals to come
+//! back) keeps the paper's rule. In practice this is a one-way record of a few turns with
+//! a single impulse in its middle (sim-dev 2000048: one group over 966° of rotation).
+//!
 //! # Comb evidence: the score of a fault
 //! Pair scores say which spacings fit; the *score* of a fault weighs all groups at once. Its
 //! hits lie on a comb `φ + t·α` (integer teeth `t`, spacing `α` inside the fault's window),
@@ -105,7 +122,7 @@
 //!   false alarms from 0.15 to 0.10, at a cost of detection 0.81 → 0.79 and isolation 0.58 →
 //!   0.57: pairs of hits seen once, which chance pairs of impulses match as often.)
 //! - one group: [`Verdict::Unidentified`] (a fault is present, its type cannot be isolated —
-//!   paper section VI);
+//!   paper section VI), unless the record should have seen it again (next section);
 //! - otherwise the fault with the most evidence, if it reaches
 //!   [`MatchConfig::min_evidence`] and beats the runner-up by
 //!   [`MatchConfig::decisive_margin`]; else [`Verdict::Unidentified`].
@@ -259,6 +276,24 @@ impl FaultAngle {
     /// Half the width of the one-interval window, degrees.
     pub fn half_width_deg(&self) -> f64 {
         0.5 * (self.window_deg[1] - self.window_deg[0])
+    }
+
+    /// The multiple at which a fault struck once must strike again at about the same load, if
+    /// there is one up to `max_multiple` (see the module docs, "A lone group the record should
+    /// have seen again"): outer race 1 (the spall is fixed, every ball strikes it at the same
+    /// load); ball 2 (the same race again, one ball turn later, the ball FTF × 86° further round
+    /// the bearing); inner race the first k with k·α within 45° of a whole turn (the spall back
+    /// near the same place in the load zone).
+    pub fn repeat_multiple(&self, max_multiple: u32) -> Option<u32> {
+        let k = match self.fault {
+            FaultKind::OuterRace => 1,
+            FaultKind::Ball => 2,
+            FaultKind::InnerRace => (1..=max_multiple).find(|&k| {
+                let turned = (f64::from(k) * self.nominal_deg).rem_euclid(360.0);
+                turned.min(360.0 - turned) <= 45.0
+            })?,
+        };
+        (k <= max_multiple).then_some(k)
     }
 }
 
@@ -476,6 +511,10 @@ pub struct MatchResult {
     pub combs: Vec<CombEvidence>,
     /// The hypotheses the groups were matched against.
     pub hypotheses: Hypotheses,
+    /// A lone group where every fault would have struck again within the covered range, on
+    /// both sides, and nothing was seen: the repeat spacing checked for each fault, in
+    /// [`FaultKind::ALL`] order, degrees (see the module docs). Empty otherwise.
+    pub unrepeated_deg: Vec<f64>,
 }
 
 impl MatchResult {
@@ -650,8 +689,31 @@ pub fn match_hypotheses(
             .iter()
             .all(|g| g.recurrence == Recurrence::Untestable);
     let unverified = unverified || untestable;
+    // A lone group where every fault would have struck again, on both sides, within the
+    // covered range: no bearing fault strikes once.
+    let unrepeated_deg: Vec<f64> = match groups {
+        [g] if !unverified => {
+            let c = g.centre_deg();
+            let window_covered = |a: f64, b: f64| covered.iter().any(|iv| iv[0] <= a && b <= iv[1]);
+            let tol = cfg.base_tolerance_deg;
+            let repeats: Option<Vec<f64>> = hyp
+                .faults
+                .iter()
+                .map(|h| {
+                    let k = h.repeat_multiple(cfg.max_multiple)?;
+                    let [lo, hi] = h.window_of(k);
+                    let both = window_covered(c + lo - tol, c + hi + tol)
+                        && window_covered(c - hi - tol, c - lo + tol);
+                    both.then_some(0.5 * (lo + hi))
+                })
+                .collect();
+            repeats.unwrap_or_default()
+        }
+        _ => Vec::new(),
+    };
     let verdict = match groups.len() {
         0 => Verdict::None,
+        1 if !unrepeated_deg.is_empty() => Verdict::None,
         _ if unverified => {
             if best.score < cfg.unchecked_min_evidence {
                 Verdict::None
@@ -676,6 +738,7 @@ pub fn match_hypotheses(
         matches,
         combs,
         hypotheses: *hyp,
+        unrepeated_deg,
     }
 }
 
@@ -1316,6 +1379,66 @@ mod tests {
             "{c:?} {best:?}"
         );
         assert!((c.residual_deg.unwrap() - (best.0 / 4.0).sqrt()).abs() < 1e-3);
+    }
+
+    /// The repeat multiples follow the physics: outer race 1, ball 2, and for the paper's inner
+    /// race (80.5°) the fourth interval, 322°, the first within 45° of a whole turn.
+    #[test]
+    fn each_fault_has_the_repeat_multiple_of_its_physics() {
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        let k: Vec<Option<u32>> = h.faults.iter().map(|f| f.repeat_multiple(4)).collect();
+        assert_eq!(k, vec![Some(1), Some(4), Some(2)]);
+        // Brute force over the multiples: the inner race's is the first k with k·α within 45°
+        // of a multiple of 360°.
+        let inner = h.faults[1].nominal_deg;
+        let first = (1..=20u32)
+            .find(|&k| {
+                let a = f64::from(k) * inner;
+                (0..=20).any(|m| (a - 360.0 * f64::from(m)).abs() <= 45.0)
+            })
+            .unwrap();
+        assert_eq!(first, 4);
+        // Beyond max_multiple it is unknown, and the lone-group rule does not apply.
+        assert_eq!(h.faults[1].repeat_multiple(3), None);
+    }
+
+    /// A lone group is a one-off transient when the covered range holds every fault's repeat
+    /// windows on both sides; cut one of them short and the paper's `unidentified` returns.
+    #[test]
+    fn a_lone_group_the_record_should_have_seen_again_is_no_fault() {
+        let cfg = MatchConfig::default();
+        let h = paper_hypotheses(&cfg);
+        let lone = [GroupExtent::point(0.0).with_recurrence(Recurrence::Untestable)];
+        let run = |covered: &[[f64; 2]]| match_hypotheses(&lone, &h, covered, &cfg);
+        // One-way over ±500°: every repeat window (104°, 322°, 86°) lies inside on both sides.
+        let wide = run(&[[-500.0, 500.0]]);
+        assert_eq!(wide.verdict, Verdict::None);
+        assert_eq!(wide.unrepeated_deg.len(), 3);
+        assert!(
+            (wide.unrepeated_deg[1] - 4.0 * 80.5).abs() < 4.0,
+            "{:?}",
+            wide.unrepeated_deg
+        );
+        // The inner race's 322° window is cut on one side: it could have been missed.
+        for covered in [[-500.0, 300.0], [-300.0, 500.0], [-144.0, 144.0]] {
+            let m = run(&[covered]);
+            assert_eq!(m.verdict, Verdict::Unidentified, "{covered:?}");
+            assert!(m.unrepeated_deg.is_empty());
+        }
+        // A gap in the coverage over one window counts as uncovered.
+        let gapped = run(&[[-500.0, 90.0], [110.0, 500.0]]);
+        assert_eq!(gapped.verdict, Verdict::Unidentified);
+        // Two groups, or a group with a companion, keep the ordinary rules.
+        let pair = [
+            GroupExtent::point(0.0).with_recurrence(Recurrence::Untestable),
+            GroupExtent::point(102.0)
+                .with_recurrence(Recurrence::Untestable)
+                .as_companion(),
+        ];
+        let m = match_hypotheses(&pair, &h, &[[-500.0, 500.0]], &cfg);
+        assert!(m.unrepeated_deg.is_empty());
+        assert_ne!(m.verdict, Verdict::None);
     }
 
     /// On a record that tests recurrence, groups none of which was seen to recur need a comb
