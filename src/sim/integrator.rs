@@ -374,7 +374,8 @@ pub struct Rodas4 {
     g1: Vec<f64>,
     /// Switching functions and state at a trial time inside a step (event location).
     gtmp: Vec<f64>,
-    /// Sign changes per switching function during a run of short attempts.
+    /// Sign changes per switching function on the steps accepted in the current window of the
+    /// chattering watch.
     flips: Vec<u64>,
     ydense: Vec<f64>,
     rhsb: Vec<f64>,
@@ -593,13 +594,12 @@ impl Rodas4 {
                 // attempt) while some switching function flipped on 1 % of them or more?
                 let slow = t - window_start < window as f64 * 1e-2 * self.opts.event_step_s;
                 let often = (window / 100).max(2);
-                let events: Vec<usize> = (0..ne).filter(|&i| self.flips[i] >= often).collect();
-                if slow && !events.is_empty() {
+                if slow && self.flips.iter().any(|&c| c >= often) {
                     crawling_windows += 1;
                     if crawling_windows == CHATTER_WINDOWS {
                         return Err(SolverError::Chattering {
                             time_s: t,
-                            events,
+                            events: (0..ne).filter(|&i| self.flips[i] >= often).collect(),
                             attempts: CHATTER_WINDOWS * window,
                             time_advanced_s: t - crawl_start,
                         });
