@@ -886,13 +886,7 @@ fn a_ball_held_on_a_step_edge_is_a_named_chattering_error_and_the_named_remedy_r
     assert!(t0.elapsed().as_secs() < 120, "{:?}", t0.elapsed());
     // The remedy the message names runs through the same spot, and the hits before it are the
     // step edge's.
-    let smooth = SimParams {
-        spall_edge: angle_diag::sim::params::SpallEdge::Ramp { fraction: 1e-6 },
-        contact_damping_law: angle_diag::sim::params::ContactDamping::HuntCrossley {
-            chi_s_per_m: 1.5,
-        },
-        ..p.clone()
-    };
+    let smooth = p.regularised();
     let out = simulate(&smooth, &profile, 11.0, |_| {}).unwrap();
     assert_eq!(out.recording.accel.len(), 220_000);
     // Every hit of the step edge before the reversal has its twin (same ball, same edge,

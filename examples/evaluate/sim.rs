@@ -41,15 +41,16 @@
 //! and its spall window flip at every step of about 10⁻¹² s, a sliding mode of the paper's
 //! step edge and linear damping. The solver stops such a run with a chattering error
 //! ([`angle_diag::sim::SimError::Chattering`]). A case that chatters is simulated again with
-//! the two regularisations that error names, a ramped edge (10⁻⁶ of the half-width) and
-//! Hunt–Crossley damping (χ = 1.5 s/m); its line says `regularised`. Reproduce with
+//! the two regularisations that error names ([`SimParams::regularised`]: a ramped edge over
+//! 10⁻⁶ of the half-width, Hunt–Crossley damping with χ = 1.5 s/m); its line says
+//! `regularised`. Reproduce with
 //! `angle-diag simulate --profile sine:143.67469100807708:0.024980420535689676 --duration 11
 //! --sample-rate 20000 --params P.toml`, `P.toml` holding the case's `[[faults]]` (inner race
 //! at 0.9796367683963921 rad, 0.04791870580925048 rad wide, depth 1e-3 m).
 
 use angle_diag::diagnose::diagnose;
 use angle_diag::histogram::BandStatistic;
-use angle_diag::sim::params::{ContactDamping, Drive, Fault, FaultSite, SimParams, SpallEdge};
+use angle_diag::sim::params::{Drive, Fault, FaultSite, SimParams};
 use angle_diag::sim::profile::SpeedProfile;
 use angle_diag::sim::{self, SimError, SimOutput};
 use angle_diag::{FaultKind, Recording};
@@ -258,14 +259,13 @@ fn peak(x: &[f64]) -> f64 {
 /// (see the module docs), and the flag says so.
 fn simulate(params: &SimParams, case: &SimCase) -> Result<(SimOutput, bool), SimError> {
     match sim::simulate(params, &case.profile, case.duration_s, |_| {}) {
-        Err(SimError::Chattering { .. }) => {
-            let smooth = SimParams {
-                spall_edge: SpallEdge::Ramp { fraction: 1e-6 },
-                contact_damping_law: ContactDamping::HuntCrossley { chi_s_per_m: 1.5 },
-                ..params.clone()
-            };
-            sim::simulate(&smooth, &case.profile, case.duration_s, |_| {}).map(|o| (o, true))
-        }
+        Err(SimError::Chattering { .. }) => sim::simulate(
+            &params.regularised(),
+            &case.profile,
+            case.duration_s,
+            |_| {},
+        )
+        .map(|o| (o, true)),
         other => other.map(|o| (o, false)),
     }
 }

@@ -169,7 +169,8 @@ pub enum SimError {
          which the model cannot be integrated through); a ramped spall edge \
          (spall_edge = {{ shape = \"ramp\", fraction = 1e-6 }}) and Hunt–Crossley damping \
          (contact_damping_law = {{ law = \"hunt_crossley\", chi_s_per_m = 1.5 }}) remove \
-         those discontinuities; state at the last accepted step: {state}"
+         those discontinuities (both: SimParams::regularised); state at the last accepted \
+         step: {state}"
     )]
     Chattering {
         /// Time of the last accepted step, s.

@@ -379,6 +379,17 @@ impl Default for SimParams {
 pub const MIN_SAMPLE_RATE_HZ: f64 = 4000.0;
 
 impl SimParams {
+    /// The same model without the two discontinuities that let a contact chatter (see
+    /// [`crate::sim::SimError::Chattering`]): a ramped spall edge over 10⁻⁶ of the half-width
+    /// instead of the step, and Hunt–Crossley damping (χ = 1.5 s/m) instead of linear damping.
+    pub fn regularised(&self) -> SimParams {
+        SimParams {
+            spall_edge: SpallEdge::Ramp { fraction: 1e-6 },
+            contact_damping_law: ContactDamping::HuntCrossley { chi_s_per_m: 1.5 },
+            ..self.clone()
+        }
+    }
+
     /// Inner-race contact radius r_i = D/2 − r_b + δ_p/2, m (the pre-compression is shared
     /// between the two contacts, so a ball on the pitch circle has δ_p/2 at each).
     pub fn inner_race_radius_m(&self) -> f64 {
