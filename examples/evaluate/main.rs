@@ -4,6 +4,7 @@
 //! scripts/evaluate.sh                       # dev set, 200 cases
 //! cargo run --release --example evaluate -- --set dev --count 200
 //! cargo run --release --example evaluate -- --set dev --case 1007   # one case in detail
+//! cargo run --release --example evaluate -- --set dev --first 300 --count 300  # seeds 1300-1599
 //! ```
 //!
 //! Every case is drawn from a seeded generator. The recording is written as CSV text (with
@@ -1157,7 +1158,9 @@ fn main() {
         return;
     }
     let started = Instant::now();
-    let seeds: Vec<u64> = (0..count).map(|i| base + i).collect();
+    // `--first N` starts N cases into the set: a fresh slice of the same distribution.
+    let first: u64 = get("--first").and_then(|s| s.parse().ok()).unwrap_or(0);
+    let seeds: Vec<u64> = (first..first + count).map(|i| base + i).collect();
     let mut outcomes: Vec<(u64, Outcome)> = Vec::new();
     std::thread::scope(|s| {
         let chunks: Vec<&[u64]> = seeds.chunks(seeds.len().div_ceil(threads).max(1)).collect();
