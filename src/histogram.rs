@@ -27,31 +27,13 @@
 //!
 //! # The strongest passes left out
 //! For the pass-peak statistic the histogram also keeps, per band, the shares of the two
-//! passes whose own means of squared maxima are the largest, and of the strongest pass of
-//! each direction, and reports the band value without the strongest one (three or four
-//! passes) or two (five or more passes; [`AngleHistogram::trimmed`], [`trimmed_passes`]);
-//! bands of fewer than three passes get none. This is a leave-one-out (jackknife-style) check
-//! of recurrence that keeps weak hits, unlike counting per-pass exceedances
+//! passes whose own means of squared maxima are the largest, and reports the band value
+//! without the strongest one (three or four passes) or two (five or more passes;
+//! [`AngleHistogram::trimmed`], [`trimmed_passes`]); bands of fewer than three passes get none. This is a leave-one-out (jackknife-style) check of
+//! recurrence that keeps weak hits, unlike counting per-pass exceedances
 //! ([`crate::consistency`]): a weak hit that recurs on every pass keeps the trimmed value
 //! above the floor although no single pass clears a noise threshold, while an impulse that
 //! struck during one pass only is removed whole.
-//!
-//! Where two passes are left out and both directions cover the band, they are the strongest
-//! pass of each direction, not the two strongest. A spall edge is struck as the exit, the
-//! strong hit, one way and as the entry, at 0.4–0.7 of it and often below the noise maxima,
-//! the other way, so its two strongest passes are often the exits of one direction; leaving
-//! both out left only entries, and dropped the edge (dev case 1197, an outer-race spall on a
-//! sine stroke of three forward and two reverse passes: both groups lost an edge, and the
-//! spacing of the edges left matched the ball). A coincidence of two one-off impulses on a
-//! forward and a reverse pass is still removed whole; one of two impulses in the same
-//! direction stays, and the direction check of [`crate::peaks`] (the other way must show
-//! the peak too) is what stands against it. Measured against the two strongest (2026-12-24):
-//! the dev set's first 300 cases 0.62 / 0.80 / 0.03 / 0.70 → 0.64 / 0.81 / 0.05 / 0.70
-//! (isolation, detection, false alarms, `unidentified` when not isolable), its next 300
-//! (`--first 300`) 0.49 / 0.72 / 0.17 / 0.59 → 0.52 / 0.73 / 0.18 / 0.61, the simulator's dev
-//! set (200) 0.47 / 0.70 / 0.10 / 0.67 → 0.47 / 0.72 / 0.12 / 0.70. Every verdict that changed
-//! came from records with frequent impulses, where two passes are left out from three on
-//! ([`crate::peaks::PeakConfig::two_out_coincidences`]).
 //!
 //! Conventions:
 //! - Band `k` covers `[origin_deg + k·w, origin_deg + (k+1)·w)`; its centre is reported.
@@ -165,8 +147,7 @@ pub struct AngleHistogram {
     pub test: Vec<f64>,
     /// `test` with the strongest passes left out (pass-peak statistic only; empty otherwise):
     /// per band, the mean of the squared chunk maxima of every pass but the
-    /// [`trimmed_passes`] whose own means are the largest (for two: the strongest pass of
-    /// each direction where both directions cover the band), in the units of `test`. 0 where
+    /// [`trimmed_passes`] whose own means are the largest, in the units of `test`. 0 where
     /// fewer than [`TRIMMED_MIN_PASSES`] passes cover the band.
     /// A hit that recurs on every pass barely moves; a one-off impulse vanishes (see the
     /// module docs and [`crate::peaks`]).
@@ -174,8 +155,7 @@ pub struct AngleHistogram {
     /// Number of terms behind `trimmed` (0 where the band has fewer than
     /// [`TRIMMED_MIN_PASSES`] passes).
     pub trimmed_terms: Vec<f64>,
-    /// `test` with two passes left out (as for `trimmed`: the strongest pass of each
-    /// direction where both directions cover the band), whatever the number of passes (at least
+    /// `test` with the two strongest passes left out, whatever the number of passes (at least
     /// [`TRIMMED_MIN_PASSES`]; 0 elsewhere, and empty for the other statistics): equal to
     /// `trimmed` from five passes on. [`crate::peaks`] uses it on three or four passes where
     /// one-off impulses are frequent enough that two of them strike one band
@@ -699,7 +679,7 @@ impl HistogramAccumulator {
         self.sums[seg.row][k] += sum;
         self.weights[seg.row][k] += weight;
         let pass = self.current_pass.map_or(0, |p| p as u64 + 1);
-        self.strongest[k].add(pass, seg.row, sum, weight);
+        self.strongest[k].add(pass, sum, weight);
         let mut amps = seg.amplitude;
         amps.clear();
         if self.spare.len() < 8 {
@@ -827,35 +807,29 @@ pub fn trimmed_passes(passes: usize) -> usize {
     }
 }
 
-/// One band's record of its strongest passes: the sum and weight of the squared chunk maxima
-/// of the pass being accumulated, of the two passes with the largest means so far, and of the
-/// strongest pass of each direction.
+/// One band's record of its two strongest passes: the sum and weight of the squared chunk
+/// maxima of the pass being accumulated, and of the two passes with the largest means so far.
 #[derive(Debug, Clone, Copy, Default)]
 struct PassShare {
     /// 1 + the pass being accumulated (0: none yet).
     pass: u64,
-    /// The direction row of the pass being accumulated ([`DIRECTION_ROWS`]).
-    row: usize,
     sum: f64,
     weight: f64,
     /// The strongest and the second strongest pass: (sum, weight); weight 0 when absent.
     top: [(f64, f64); 2],
-    /// The strongest pass of each direction row: (sum, weight); weight 0 when absent.
-    top_by_row: [(f64, f64); 2],
 }
 
 impl PassShare {
-    fn add(&mut self, pass: u64, row: usize, sum: f64, weight: f64) {
+    fn add(&mut self, pass: u64, sum: f64, weight: f64) {
         if pass != self.pass {
             self.settle();
             self.pass = pass;
-            self.row = row;
         }
         self.sum += sum;
         self.weight += weight;
     }
 
-    /// Ranks the current pass among the strongest so far and starts afresh.
+    /// Ranks the current pass among the two strongest so far and starts afresh.
     fn settle(&mut self) {
         let stronger = |a: (f64, f64), b: (f64, f64)| b.1 == 0.0 || a.0 * b.1 > b.0 * a.1;
         let cur = (self.sum, self.weight);
@@ -866,24 +840,14 @@ impl PassShare {
             } else if stronger(cur, self.top[1]) {
                 self.top[1] = cur;
             }
-            let r = self.row.min(1);
-            if stronger(cur, self.top_by_row[r]) {
-                self.top_by_row[r] = cur;
-            }
         }
         self.sum = 0.0;
         self.weight = 0.0;
     }
 
-    /// The sum and weight of the passes left out when `n` (1 or 2) are, the current pass
-    /// included: the strongest one, or two: the strongest pass of each direction where both
-    /// directions cover the band, else the two strongest.
+    /// The sum and weight of the `n` (1 or 2) strongest passes, the current pass included.
     fn strongest(mut self, n: usize) -> (f64, f64) {
         self.settle();
-        let [f, r] = self.top_by_row;
-        if n >= 2 && f.1 > 0.0 && r.1 > 0.0 {
-            return (f.0 + r.0, f.1 + r.1);
-        }
         self.top
             .iter()
             .take(n)
@@ -1076,19 +1040,16 @@ mod tests {
 
     #[test]
     fn the_strongest_passes_left_out_match_brute_force() {
-        // Five passes of uneven speed, alternating in direction; each band's trimmed values
-        // must equal the mean of the squared chunk maxima of all passes but the strongest one
-        // (three or four passes) or two (five; and always for `trimmed_two`), computed pass
-        // by pass. Two means the strongest pass of each direction where both cover the band,
-        // the two strongest where one does.
+        // Five passes of uneven speed over 0–30°; each band's trimmed value must equal the
+        // mean of the squared chunk maxima of all passes but the two with the largest means
+        // (the strongest one where only two or three passes cover it), computed pass by pass.
         let mut next = crate::testutil::uniform_lcg(5);
         let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
         for p in 0..5 {
             let start = angle.len();
             let n = 3000 + 1000 * p;
-            // The reverse passes 1 and 3 cover only 0–18°, so the bands above have three
-            // forward passes and no reverse one, those below five passes of both directions.
-            let span = if p % 2 == 0 { 30.0 } else { 18.0 };
+            // Passes 3 and 4 cover only 0–18°, so some bands have three passes, some five.
+            let span = if p < 3 { 30.0 } else { 18.0 };
             for i in 0..n {
                 let u = i as f64 / n as f64;
                 let a = span * (u + 0.2 * (6.0 * u).sin() / 6.0);
@@ -1154,41 +1115,27 @@ mod tests {
             .collect();
         let peak = h.mean.iter().cloned().fold(0.0, f64::max);
         let mut checked = [0; 6];
-        let mut one_direction = 0;
         for k in 0..h.len() {
-            // (sum, weight, direction row) of every pass over band k; passes alternate.
-            let mut ranked: Vec<(f64, f64, usize)> = per_pass
+            let mut ranked: Vec<(f64, f64)> = per_pass
                 .iter()
-                .enumerate()
-                .map(|(i, p)| (p[k].0, p[k].1, i % 2))
-                .filter(|&(_, w, _)| w > 0.0)
+                .map(|p| p[k])
+                .filter(|&(_, w)| w > 0.0)
                 .collect();
             if ranked.len() < TRIMMED_MIN_PASSES {
                 assert_eq!(h.trimmed_terms[k], 0.0);
                 assert_eq!(h.trimmed_two_terms[k], 0.0);
                 continue;
             }
-            // Strongest first. One left out: the strongest. Two: the strongest of each
-            // direction where both cover the band, else the two strongest.
-            ranked.sort_by(|a, b| (b.0 / b.1).total_cmp(&(a.0 / a.1)));
-            let both = (0..2).all(|r| ranked.iter().any(|p| p.2 == r));
-            one_direction += usize::from(!both);
+            // Weakest first; keep all but the strongest `trimmed_passes`, and all but two.
+            ranked.sort_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)));
             for (left_out, values, terms) in [
                 (trimmed_passes(ranked.len()), &h.trimmed, &h.trimmed_terms),
                 (2, &h.trimmed_two, &h.trimmed_two_terms),
             ] {
-                let out: Vec<usize> = if left_out == 2 && both {
-                    (0..2)
-                        .map(|r| ranked.iter().position(|p| p.2 == r).unwrap())
-                        .collect()
-                } else {
-                    (0..left_out).collect()
-                };
-                let (s, w) = ranked
+                let keep = ranked.len() - left_out;
+                let (s, w) = ranked[..keep]
                     .iter()
-                    .enumerate()
-                    .filter(|(i, _)| !out.contains(i))
-                    .fold((0.0, 0.0), |a, (_, b)| (a.0 + b.0, a.1 + b.1));
+                    .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
                 let want = s / w / (peak * peak);
                 assert!(
                     (values[k] - want).abs() < 1e-9 * want.max(1.0),
@@ -1199,7 +1146,6 @@ mod tests {
             checked[ranked.len()] += 1;
         }
         assert!(checked[3] > 5 && checked[5] > 10, "{checked:?}");
-        assert!(one_direction > 5, "{one_direction}");
         // The burst of pass 1 at 12.5° is gone from the trimmed histogram only.
         let k = h.band_of(12.5).unwrap();
         assert!(
