@@ -35,6 +35,13 @@
 //! above the floor although no single pass clears a noise threshold, while an impulse that
 //! struck during one pass only is removed whole.
 //!
+//! The two passes left out are the two strongest, whatever their directions. Leaving out the
+//! strongest pass of each direction instead was tried (session 14): a spall edge is struck as
+//! the strong exit one way only, and it kept such edges (dev case 1197), but it also kept one
+//! of two one-off impulses in the same direction, and on an unseen dev slice (seeds
+//! 1600–1899) it raised false alarms from 0.25 to 0.32 with isolation and detection
+//! unchanged (README, "Three dev slices").
+//!
 //! Conventions:
 //! - Band `k` covers `[origin_deg + k·w, origin_deg + (k+1)·w)`; its centre is reported.
 //! - `normalised` divides the means by the largest mean over bands with coverage, as in the

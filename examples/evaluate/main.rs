@@ -17,9 +17,10 @@
 //! chosen there fit them better than the distribution: on 2026-12-24 the same build scored
 //! 0.62 / 0.80 / 0.03 / 0.70 (isolation, detection, false alarms, `unidentified` when not
 //! isolable) on them, 0.49 / 0.72 / 0.17 / 0.59 on the next 300 (`--first 300`, seeds
-//! 1300–1599, never looked at before) and 0.65 / 0.86 / 0.17 / 0.70 on the held-out 200. So
-//! judge a change on both dev slices (and on `sim-dev`), and keep a further slice
-//! (`--first 600`) unseen to check a rule chosen on the two.
+//! 1300–1599, never looked at before), 0.52 / 0.74 / 0.25 / 0.62 on the 300 after
+//! (`--first 600`) and 0.65 / 0.86 / 0.17 / 0.70 on the held-out 200. So choose a change on
+//! the first two slices (and on `sim-dev`), and check it on the third before keeping it; the
+//! README says how the first change so checked failed. `--first 900` is still unseen.
 //!
 //! `--set sim-dev` and `--set sim-heldout` draw their cases from the paper's multi-body
 //! simulator instead (module `sim`, whose docs say what is drawn): physics the pipeline was
