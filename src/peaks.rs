@@ -84,6 +84,37 @@
 //! 0.72, isolation 0.57 unchanged (a fixed 4° of shaft angle gave 0.80 / 0.15 / 0.70 and lost
 //! the paper recording's entry edge, 7° from its exit); ratio 0.35 gave the same within a
 //! case or two, and without the ratio the reach passed impulses (isolation 0.54).
+//!
+//! **One pass each way.** Where at most two passes cover a peak's band (a stroke end, a
+//! slew made once each way), each direction's band value is one pass's chunk maximum, a
+//! heavy-tailed noise variable, and the reach spans about 20 such bands (9° either side and
+//! ± 1 on the paper's bearing); their maximum passes z = 2 most of the time, so noise vouches
+//! for a one-off impulse about half the time (10 of 20 seeds of the fixture of
+//! `noise_within_the_reach_of_one_pass_vouches_less_for_an_impulse`). There the floor is
+//! [`PeakConfig::direction_single_pass_z`] (3.5; 6 of 20): the other direction's hit is an
+//! exit, as strong as this direction's, so a fault's peak loses little. Bands of three or
+//! more passes keep the floor of 2: their direction values average several passes, and a
+//! floor of 3.5 there dropped real hits seen on half the passes. Measured (isolation /
+//! detection / false alarms / `unidentified` when not isolable):
+//! - the floor of 3.5 on every band: dev seeds 1000–1299 0.62 / 0.80 / 0.03 / 0.70 →
+//!   0.63 / 0.79 / 0.03 / 0.67, seeds 1300–1599 0.49 / 0.72 / 0.17 / 0.59 → 0.51 / 0.71 /
+//!   0.12 / 0.57 (four healthy records of a lone impulse on a band of one pass each way), but
+//!   seeds 1600–1899 0.52 / 0.74 / 0.25 / 0.62 → 0.52 / 0.72 / 0.25 / 0.56 (three real hits
+//!   seen on 2–3 of 5–6 passes lost) and the simulator's dev set 0.47 / 0.70 / 0.10 / 0.67 →
+//!   0.47 / 0.68 / 0.07 / 0.65: rejected;
+//! - a threshold calibrated on the direction's noise law over the reach (the `1 − β/W`
+//!   quantile of its pass-peak law, `W` the bands searched) at β = 0.1: 0.63 / 0.79 / 0.03 /
+//!   0.67 and 0.50 / 0.70 / 0.12 / 0.52 on the first two slices; β = 0.25: 0.51 / 0.71 / 0.14 /
+//!   0.57 on the second; β = 0.05 with a Bonferroni over the candidates too: 0.63 / 0.77 /
+//!   0.03 / 0.65 and 0.48 / 0.69 / 0.12 / 0.52. It cost more than the fixed floor for the
+//!   same false alarms, and was not kept;
+//! - the floor on bands of one pass each way only (the default), chosen on the three slices
+//!   above and checked on the fourth, unseen one (seeds 1900–2199, `--first 900`):
+//!   0.64 / 0.77 / 0.17 / 0.48 → 0.65 / 0.77 / 0.16 / 0.47 (one false alarm fewer, one outer
+//!   race isolated, one case that cannot be isolated called `none`, one outer race
+//!   `unidentified` → `ball`); seeds 1300–1599 0.49 / 0.72 / 0.17 / 0.59 → 0.50 / 0.71 / 0.13
+//!   / 0.59; on the simulator's dev set no verdict changed.
+//!
 //! Recordings with one direction only (one-way rotation) are not checked: every band is
 //! passed once there, and the spacing test of [`crate::matching`] has to tell a comb of hits
 //! from scattered impulses.
@@ -172,6 +203,13 @@ pub struct PeakConfig {
     /// is dropped as a one-off impulse (see the module docs). `f64::NEG_INFINITY` turns the
     /// check off. Default 2.0.
     pub direction_consistency_z: f64,
+    /// Cross-direction consistency where at most two passes (one each way) cover the peak's
+    /// band: the floor that replaces `direction_consistency_z` there. Each direction's band
+    /// is then one pass's chunk maximum, whose noise tail is heavy, and the reach of
+    /// `direction_spread_deg` spans about 20 such bands: their noise maximum passes z = 2
+    /// most of the time and so vouches for a one-off impulse (see the module docs, "One pass
+    /// each way"). Default 3.5.
+    pub direction_single_pass_z: f64,
     /// Cross-direction consistency, relative part: each direction must also reach this
     /// fraction of the peak's combined z, so that noise in the other direction cannot vouch
     /// for a one-off impulse of large z. 0 turns this part off. Default 0.25.
@@ -241,6 +279,7 @@ impl Default for PeakConfig {
             min_prominence: 0.05,
             direction_consistency_z: 2.0,
             direction_consistency_ratio: 0.25,
+            direction_single_pass_z: 3.5,
             direction_spread_deg: 4.0,
             strongest_pass_out_z: 2.0,
             strongest_pass_out_ratio: 0.4,
@@ -1150,8 +1189,12 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
                 k.saturating_sub(spread),
                 k + spread,
                 &rows,
-                cfg.direction_consistency_z
-                    .max(cfg.direction_consistency_ratio * z[k]),
+                if h.passes[k] <= 2 {
+                    cfg.direction_single_pass_z
+                } else {
+                    cfg.direction_consistency_z
+                }
+                .max(cfg.direction_consistency_ratio * z[k]),
             )
         } else {
             None
@@ -1789,6 +1832,63 @@ mod tests {
                 "p {p}: {over} of {total}"
             );
         }
+    }
+
+    /// One forward and one reverse pass over 0–200° with a spall from 50.5° to 57.5° struck
+    /// at its exit each way (57.5° going forward, 50.5° going back, `exit` over Rayleigh
+    /// noise) and a one-off impulse of `spike` at 130.5° during the forward pass.
+    fn one_pass_each_way_hist(exit: f64, spike: f64, seed: u64) -> AngleHistogram {
+        use Direction::{Forward, Reverse};
+        built_passes_hist(
+            &[Forward, Reverse],
+            |u| (-2.0 * (1.0 - u).ln()).sqrt(),
+            seed,
+            |p, d, a| {
+                let exit_deg = if d == Forward { 57.5 } else { 50.5 };
+                let mut x = 0.0;
+                if (a - exit_deg).abs() < 0.02 {
+                    x += exit;
+                }
+                if p == 0 && (a - 130.5).abs() < 0.02 {
+                    x += spike;
+                }
+                x
+            },
+        )
+    }
+
+    /// With one pass each way the other direction is searched over the peak's band ± 1 and a
+    /// spall's width more (9° here, the paper's bearing): 21 bands of one term each, whose
+    /// noise maximum passes a floor of z = 2 most of the time and so vouches for a one-off
+    /// impulse (kept on 10 of 20 seeds). The single-pass floor of 3.5 keeps it on 6; the
+    /// spall, whose exit is struck each way, stays on every seed.
+    #[test]
+    fn noise_within_the_reach_of_one_pass_vouches_less_for_an_impulse() {
+        let cfg = |floor: f64| PeakConfig {
+            direction_spread_deg: 9.0,
+            direction_single_pass_z: floor,
+            ..PeakConfig::default()
+        };
+        let spall = |a: &PeakAnalysis| {
+            a.groups
+                .iter()
+                .any(|g| g.angle_deg > 49.5 && g.angle_deg < 58.5)
+        };
+        let (mut kept_before, mut kept_now) = (0, 0);
+        for seed in 1..=20 {
+            let h = one_pass_each_way_hist(7.0, 5.0, seed);
+            let before = find(&h, &cfg(2.0));
+            let now = find(&h, &cfg(PeakConfig::default().direction_single_pass_z));
+            assert!(spall(&before), "seed {seed}: {:?}", before.groups);
+            assert!(spall(&now), "seed {seed}: {:?}", now.groups);
+            kept_before += usize::from(group_near(&before, 130.5));
+            kept_now += usize::from(group_near(&now, 130.5));
+        }
+        assert!(
+            kept_before >= 8,
+            "the floor of 2 kept the impulse on {kept_before} of 20"
+        );
+        assert!(kept_now <= 7, "kept the impulse on {kept_now} of 20");
     }
 
     /// The strongest-passes-out check needs a band of the window to reach both the z floor
