@@ -20,7 +20,8 @@
 //! 1300–1599, never looked at before), 0.52 / 0.74 / 0.25 / 0.62 on the 300 after
 //! (`--first 600`) and 0.65 / 0.86 / 0.17 / 0.70 on the held-out 200. So choose a change on
 //! the first two slices (and on `sim-dev`), and check it on the third before keeping it; the
-//! README says how the first change so checked failed. `--first 900` is still unseen.
+//! README says how the first change so checked failed. Session 15 checked its change on
+//! `--first 900` (seeds 1900–2199); `--first 1200` is the next unseen slice.
 //!
 //! `--set sim-dev` and `--set sim-heldout` draw their cases from the paper's multi-body
 //! simulator instead (module `sim`, whose docs say what is drawn): physics the pipeline was
