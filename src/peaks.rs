@@ -206,9 +206,9 @@ pub struct PeakConfig {
     /// Cross-direction consistency where at most two passes (one each way) cover the peak's
     /// band: the floor that replaces `direction_consistency_z` there. Each direction's band
     /// is then one pass's chunk maximum, whose noise tail is heavy, and the reach of
-    /// `direction_spread_deg` spans about 20 such bands: their noise maximum passes z = 2
-    /// most of the time and so vouches for a one-off impulse (see the module docs, "One pass
-    /// each way"). Default 3.5.
+    /// `direction_spread_deg` spans many such bands (21 on the paper's bearing): their noise
+    /// maximum passes z = 2 most of the time and so vouches for a one-off impulse (see the
+    /// module docs, "One pass each way"). Default 3.5.
     pub direction_single_pass_z: f64,
     /// Cross-direction consistency, relative part: each direction must also reach this
     /// fraction of the peak's combined z, so that noise in the other direction cannot vouch
