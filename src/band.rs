@@ -1452,6 +1452,7 @@ mod tests {
             z: vec![1.0, 3.0, 2.0],
             peaks: vec![],
             groups: vec![],
+            rejected_as_impulse: vec![],
             independent_per_term: f64::INFINITY,
         };
         assert!((evidence(&p) - 0.75).abs() < 1e-12);

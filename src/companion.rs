@@ -31,6 +31,47 @@
 //! two healthy records' fault types (inner race, ball) into `unidentified` and one
 //! non-isolable case from `inner race` to `unidentified`, and changed no other verdict.
 //!
+//! # Bands rejected as impulses
+//! The peak stage drops bands that clear their threshold but fail a recurrence check (seen in
+//! one direction only, or gone with the strongest passes left out:
+//! [`crate::peaks::PeakAnalysis::rejected_as_impulse`]). Such a band is strong, so the
+//! targeted test alone would take it back as a companion, and on a record full of one-off
+//! impulses some always lie where one hypothesis or another predicts a hit: dev case 1464
+//! (an outer race fault on a sinusoidal stroke, 53 impulses in 74 s) got seven companions,
+//! four of them impulses at z 16–82, and was called `ball`. Yet a real edge struck hard on
+//! one pass is rejected the same way, and on a clean record it is the lone group's best
+//! companion (dev 1142: z 157, one outer race angle away). Which of the two it is depends on
+//! how many rejected bands the record holds: with `r` clusters of them (bands within two of
+//! each other counted once) over `N` tested bands, `n · r / N` land among the `n` bands
+//! searched by chance. Rejected bands are taken as companions only where that is at most
+//! [`CompanionConfig::max_chance_impulses`] (0.5: less than an even chance of one).
+//!
+//! Measured (2026-12-24) on the first two dev slices (300 cases each, `--first 0` and
+//! `--first 300`) and the simulator's dev set (200), against the same build taking every
+//! rejected band, and then checked on a fifth dev slice no rule had been chosen on
+//! (`--first 1200`, seeds 2200–2499); isolation / detection / false alarms / `unidentified`
+//! when not isolable:
+//!
+//! | rule | slice 1 | slice 2 | simulator dev | slice 5 |
+//! |---|---|---|---|---|
+//! | every rejected band may be a companion (before) | 0.62 / 0.79 / 0.03 / 0.68 | 0.50 / 0.71 / 0.13 / 0.59 | 0.47 / 0.70 / 0.10 / 0.67 | 0.62 / 0.80 / 0.16 / 0.52 |
+//! | no rejected band may be | 0.60 / 0.79 / 0.03 / 0.72 | 0.50 / 0.71 / 0.13 / 0.59 | 0.47 / 0.70 / 0.10 / 0.67 | – |
+//! | where `n · r / N ≤ 0.5` (kept) | 0.62 / 0.79 / 0.03 / 0.72 | 0.50 / 0.71 / 0.13 / 0.59 | 0.47 / 0.70 / 0.10 / 0.65 | 0.63 / 0.80 / 0.16 / 0.59 |
+//!
+//! Excluding every rejected band turned five wrong fault types into `unidentified` (1056,
+//! 1268, 1411, 1413, 1464) and two non-isolable cases' types into `unidentified`, but lost
+//! four correct types whose companion was a lone rejected band (1026, 1142, 1163, 1182). Over
+//! the cases whose verdict changed, `n · r / N` was 0.08–0.30 where a single rejected band
+//! was the companion and 1.0–3.9 where the record was full of impulses. With the kept rule:
+//! - slices 1–2: the same five wrong types became `unidentified`, one `unidentified` became a
+//!   wrong type (1302, through a companion below the histogram-wide threshold, which no
+//!   recurrence check sees), one right type became `unidentified` (1026, `n · r / N` = 0.78)
+//!   and one `unidentified` right (1249); two non-isolable cases went from a type to
+//!   `unidentified`;
+//! - simulator dev: one wrong type became `unidentified`, one non-isolable case was typed;
+//! - slice 5 (unseen): a wrong type and an `unidentified` became right, a right type
+//!   `unidentified`, and three non-isolable cases went from a type to `unidentified`.
+//!
 //! Companions join the group as single-peak groups for matching. They are reported as such,
 //! with the fault and multiple that predicted them; they do not count as significant groups of
 //! the histogram.
@@ -69,6 +110,11 @@ pub struct CompanionConfig {
     /// Least rise of a companion above its baseline, as a fraction of the largest band
     /// (see the module docs). Default 0.02.
     pub min_rise: f64,
+    /// A band the peak stage rejected as a possible impulse may be a companion only when
+    /// the expected number of such bands among those searched, were they scattered at
+    /// random, is at most this: `n · r / N` for `n` bands searched, `r` clusters of rejected
+    /// bands and `N` bands tested (see the module docs). Default 0.5.
+    pub max_chance_impulses: f64,
 }
 
 impl Default for CompanionConfig {
@@ -78,6 +124,7 @@ impl Default for CompanionConfig {
             false_alarm_probability: 0.01,
             z_margin: 0.5,
             min_rise: 0.02,
+            max_chance_impulses: 0.5,
         }
     }
 }
@@ -143,6 +190,13 @@ pub fn search(
     if n == 0 {
         return Vec::new();
     }
+    // Bands the peak stage rejected as possible impulses may be companions only where so few
+    // of them lie scattered over the record that one landing among the bands searched by
+    // chance is unlikely (see the module docs).
+    let tested_bands = p.tested.iter().filter(|&&t| t).count();
+    let rejected = rejected_clusters(&p.rejected_as_impulse);
+    let chance_impulses = n as f64 * rejected as f64 / tested_bands.max(1) as f64;
+    let take_rejected = chance_impulses <= cfg.max_chance_impulses;
     let alpha = cfg.false_alarm_probability.clamp(1e-12, 0.5);
     let p_band = alpha / n as f64;
     let gaussian = normal_quantile(1.0 - p_band) + cfg.z_margin;
@@ -177,7 +231,10 @@ pub fn search(
             None => gaussian,
         };
         let z = p.z[band];
-        if z <= thr || h.normalised[band] - baseline_amplitude(band) < cfg.min_rise {
+        if (!take_rejected && p.rejected_as_impulse.get(band) == Some(&true))
+            || z <= thr
+            || h.normalised[band] - baseline_amplitude(band) < cfg.min_rise
+        {
             continue;
         }
         let lo = band.saturating_sub(2);
@@ -196,6 +253,25 @@ pub fn search(
     }
     out
 }
+
+/// Clusters of bands rejected as impulses: runs of flagged bands, those within
+/// [`CLUSTER_GAP_BANDS`] of each other counted once (an impulse lifts its band and its
+/// neighbours).
+fn rejected_clusters(rejected: &[bool]) -> usize {
+    let mut clusters = 0;
+    let mut last: Option<usize> = None;
+    for (k, _) in rejected.iter().enumerate().filter(|(_, &r)| r) {
+        if last.map_or(true, |l| k - l > CLUSTER_GAP_BANDS) {
+            clusters += 1;
+        }
+        last = Some(k);
+    }
+    clusters
+}
+
+/// Rejected bands this close (in bands) are one cluster: the ± 2 bands within which a
+/// companion must be the largest.
+const CLUSTER_GAP_BANDS: usize = 2;
 
 #[cfg(test)]
 mod tests {
@@ -265,6 +341,150 @@ mod tests {
             .unwrap();
         assert_eq!((found.fault, found.multiple), (FaultKind::OuterRace, 1));
         assert!(found.z_threshold < p.z_threshold_max);
+    }
+
+    /// Four passes over 0–300° (forward, reverse, forward, reverse) of Rayleigh noise, 100
+    /// samples per degree; a hit of height 8 at 60.5° on every pass, and at 162.5° (one outer
+    /// race angle further) a bump of `far` on the passes in `far_passes`; and one-off impulses
+    /// of height 24 at `(angle, pass)`.
+    fn passes_hist(
+        far: f64,
+        far_passes: &[usize],
+        impulses: &[(f64, usize)],
+        seed: u64,
+    ) -> AngleHistogram {
+        let mut next = crate::testutil::uniform_lcg(seed);
+        let per_pass = 30_000;
+        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
+        for p in 0..4 {
+            let d = if p % 2 == 0 {
+                Direction::Forward
+            } else {
+                Direction::Reverse
+            };
+            let start = angle.len();
+            for i in 0..per_pass {
+                let a = i as f64 * 300.0 / per_pass as f64;
+                let a = if d == Direction::Reverse {
+                    300.0 - a
+                } else {
+                    a
+                };
+                let mut x = (-2.0 * (1.0 - next()).ln()).sqrt();
+                if (a - 60.5).abs() < 0.02 {
+                    x += 8.0;
+                }
+                if (a - 162.5).abs() < 0.02 && far_passes.contains(&p) {
+                    x += far;
+                }
+                if impulses
+                    .iter()
+                    .any(|&(at, pass)| pass == p && (a - at).abs() < 0.02)
+                {
+                    x += 24.0;
+                }
+                angle.push(a);
+                amp.push(x);
+                dir.push(d);
+            }
+            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
+        }
+        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+    }
+
+    fn companions_of_the_hit(h: &AngleHistogram) -> (PeakAnalysis, Vec<Companion>) {
+        let p = find(h, &PeakConfig::default());
+        let c = search(
+            h,
+            &p,
+            &hyp(),
+            60.5,
+            14.0,
+            1.5,
+            4,
+            &CompanionConfig::default(),
+        );
+        (p, c)
+    }
+
+    /// Twelve one-off impulses scattered over the stroke, one pass each.
+    const SCATTERED: [(f64, usize); 12] = [
+        (15.5, 1),
+        (33.5, 2),
+        (88.5, 3),
+        (110.5, 0),
+        (131.5, 1),
+        (190.5, 2),
+        (207.5, 3),
+        (228.5, 0),
+        (246.5, 1),
+        (265.5, 2),
+        (281.5, 3),
+        (295.5, 0),
+    ];
+
+    #[test]
+    fn among_scattered_impulses_a_rejected_band_is_no_companion() {
+        // A one-off impulse, three times the hit, one outer race angle from the lone group, on
+        // a record where a dozen more strike elsewhere: the peak stage drops each as an
+        // impulse (one pass of four), and with so many about, one landing where a hypothesis
+        // predicts a hit is to be expected by chance. The targeted search must not take it
+        // back as the group's companion, which would type the fault.
+        for seed in 0..10 {
+            let h = passes_hist(24.0, &[0], &SCATTERED, 300 + seed);
+            let (p, c) = companions_of_the_hit(&h);
+            assert_eq!(p.groups.len(), 1, "seed {seed}");
+            let k = h.band_of(162.5).unwrap();
+            assert!(p.z[k] > p.z_threshold_max, "seed {seed}: z {}", p.z[k]);
+            assert!(p.rejected_as_impulse[k], "seed {seed}");
+            assert!(
+                c.iter().all(|c| !p.rejected_as_impulse[c.band]),
+                "seed {seed}: {c:?}"
+            );
+        }
+        // The same bump struck on every pass is a hit: a group of its own.
+        let h = passes_hist(24.0, &[0, 1, 2, 3], &SCATTERED, 300);
+        assert_eq!(companions_of_the_hit(&h).0.groups.len(), 2);
+    }
+
+    #[test]
+    fn a_lone_rejected_band_where_a_hypothesis_predicts_is_a_companion() {
+        // The same bump on one pass of a record with no other impulse: one rejected band,
+        // and it lies exactly where the outer race predicts the next hit. Chance would put
+        // it among the bands searched rarely, so it counts (dev cases 1142, 1163, 1182: an
+        // edge struck strongly on one pass, the lone group's companion).
+        for seed in 0..10 {
+            let h = passes_hist(24.0, &[0], &[], 300 + seed);
+            let (p, c) = companions_of_the_hit(&h);
+            let k = h.band_of(162.5).unwrap();
+            assert!(p.rejected_as_impulse[k], "seed {seed}");
+            assert!(
+                c.iter()
+                    .any(|c| c.band == k && (c.fault, c.multiple) == (FaultKind::OuterRace, 1)),
+                "seed {seed}: {c:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_weak_hit_on_every_pass_is_never_taken_for_an_impulse() {
+        // Where the far hit recurs on every pass, near the histogram-wide threshold, the
+        // recurrence checks never call it an impulse, and the targeted search finds it on
+        // some of the seeds where the histogram-wide test missed it.
+        let (mut missed, mut found) = (0, 0);
+        for seed in 0..20 {
+            let h = passes_hist(2.2, &[0, 1, 2, 3], &[], 400 + seed);
+            let (p, c) = companions_of_the_hit(&h);
+            let k = h.band_of(162.5).unwrap();
+            assert!(!p.rejected_as_impulse[k], "seed {seed}");
+            if p.groups.len() == 1 {
+                missed += 1;
+                if c.iter().any(|c| (c.angle_deg - 162.5).abs() < 1.0) {
+                    found += 1;
+                }
+            }
+        }
+        assert!(missed >= 10 && found >= 3, "missed {missed}, found {found}");
     }
 
     #[test]

@@ -156,6 +156,10 @@
 //! 0.45 → 0.47, 0.73 → 0.71, 0.24 → 0.12, 0.70 → 0.67. On records without frequent impulses
 //! nothing changes: the one-off rate there is that of noise and of a fault's own one-off hits.
 //!
+//! Bands dropped by either check are listed in [`PeakAnalysis::rejected_as_impulse`]: the
+//! companion search ([`crate::companion`]) takes them as companions only on records with
+//! few of them.
+//!
 //! # Recurrence of a peak
 //! Each peak records whether a check could test it ([`Recurrence`]): `Verified` where both
 //! directions or at least three passes cover its band, `Unchecked` where neither does although
@@ -368,6 +372,10 @@ pub struct PeakAnalysis {
     pub peaks: Vec<Peak>,
     /// Groups, by angle.
     pub groups: Vec<PeakGroup>,
+    /// Bands that cleared their threshold but failed a recurrence check (the direction check
+    /// or the strongest-pass-out check): possible one-off impulses. Empty when no band was
+    /// checked. [`crate::companion`] takes no companion from them.
+    pub rejected_as_impulse: Vec<bool>,
     /// [`PeakConfig::independent_per_term`] of the thresholds (pass-peak statistic).
     pub independent_per_term: f64,
 }
@@ -1179,6 +1187,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     } else {
         Recurrence::Untestable
     };
+    let mut rejected_as_impulse = vec![false; n];
     for &k in &tested {
         if z[k] <= band_threshold[k] || h.normalised[k] - baseline_amplitude(k) < cfg.min_prominence
         {
@@ -1200,6 +1209,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
             None
         };
         if directions == Some(false) {
+            rejected_as_impulse[k] = true;
             continue;
         }
         let trimmed_min = cfg
@@ -1211,6 +1221,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
             None
         };
         if without_strongest == Some(false) {
+            rejected_as_impulse[k] = true;
             continue;
         }
         let recurrence = if directions.is_some() || without_strongest.is_some() {
@@ -1260,6 +1271,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
         z,
         peaks,
         groups,
+        rejected_as_impulse,
         independent_per_term: cfg.independent_per_term,
     }
 }

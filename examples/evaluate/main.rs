@@ -1141,10 +1141,11 @@ fn main() {
                 let c = h.band_of(centre).unwrap_or(0);
                 for k in c.saturating_sub(6)..(c + 7).min(h.len()) {
                     println!(
-                        "  band {:4} {:7.1}° test {:9.4} trimmed {:9.4} terms {:5.1} tterms {:5.1} passes {:2} z {:6.2} fwd {:8.4} rev {:8.4}",
+                        "  band {:4} {:7.1}° test {:9.4} trimmed {:9.4} terms {:5.1} tterms {:5.1} passes {:2} z {:6.2} fwd {:8.4} rev {:8.4}{}",
                         k, h.centre_deg(k), h.test[k], h.trimmed.get(k).copied().unwrap_or(f64::NAN),
                         h.terms[k], h.trimmed_terms.get(k).copied().unwrap_or(f64::NAN), h.passes[k], d.peaks.z[k],
-                        h.by_direction[[0, k]], h.by_direction[[1, k]]
+                        h.by_direction[[0, k]], h.by_direction[[1, k]],
+                        if d.peaks.rejected_as_impulse.get(k) == Some(&true) { " rejected as an impulse" } else { "" }
                     );
                 }
             }
