@@ -316,18 +316,7 @@ mod tests {
         // test, strong enough for the targeted one.
         let run = |hgt: f64| {
             let h = hist(&[(60.5, 8.0), (162.5, hgt)], 5);
-            let p = find(&h, &PeakConfig::default());
-            let c = search(
-                &h,
-                &p,
-                &hyp(),
-                60.5,
-                14.0,
-                1.5,
-                4,
-                &CompanionConfig::default(),
-            );
-            (p, c)
+            companions_of_the_hit(&h)
         };
         let weak = (1..200).map(|i| i as f64 * 0.05).find(|&hgt| {
             let (p, c) = run(hgt);
@@ -353,24 +342,16 @@ mod tests {
         impulses: &[(f64, usize)],
         seed: u64,
     ) -> AngleHistogram {
-        let mut next = crate::testutil::uniform_lcg(seed);
-        let per_pass = 30_000;
-        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
-        for p in 0..4 {
-            let d = if p % 2 == 0 {
-                Direction::Forward
-            } else {
-                Direction::Reverse
-            };
-            let start = angle.len();
-            for i in 0..per_pass {
-                let a = i as f64 * 300.0 / per_pass as f64;
-                let a = if d == Direction::Reverse {
-                    300.0 - a
-                } else {
-                    a
-                };
-                let mut x = (-2.0 * (1.0 - next()).ln()).sqrt();
+        use Direction::{Forward, Reverse};
+        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
+        crate::testutil::stroke_passes_hist(
+            &[Forward, Reverse, Forward, Reverse],
+            300.0,
+            30_000,
+            rayleigh,
+            seed,
+            |p, _, a| {
+                let mut x = 0.0;
                 if (a - 60.5).abs() < 0.02 {
                     x += 8.0;
                 }
@@ -383,13 +364,9 @@ mod tests {
                 {
                     x += 24.0;
                 }
-                angle.push(a);
-                amp.push(x);
-                dir.push(d);
-            }
-            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
-        }
-        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+                x
+            },
+        )
     }
 
     fn companions_of_the_hit(h: &AngleHistogram) -> (PeakAnalysis, Vec<Companion>) {

@@ -1787,25 +1787,7 @@ mod tests {
         seed: u64,
         signal: impl Fn(usize, Direction, f64) -> f64,
     ) -> AngleHistogram {
-        let mut next = crate::testutil::uniform_lcg(seed);
-        let per_pass = 20_000;
-        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
-        for (p, &d) in directions.iter().enumerate() {
-            let start = angle.len();
-            for i in 0..per_pass {
-                let a = i as f64 * 200.0 / per_pass as f64;
-                let a = if d == Direction::Reverse {
-                    200.0 - a
-                } else {
-                    a
-                };
-                angle.push(a);
-                amp.push(noise(next()) + signal(p, d, a));
-                dir.push(d);
-            }
-            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
-        }
-        build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap()
+        crate::testutil::stroke_passes_hist(directions, 200.0, 20_000, noise, seed, signal)
     }
 
     /// The trimmed histogram's noise thresholds ([`trimmed_thresholds`]) hold their level: on

@@ -38,3 +38,41 @@ pub(crate) fn shaft_of(rec: &crate::Recording) -> crate::angle::ShaftAngle {
     )
     .unwrap()
 }
+
+/// The histogram of passes over `0..span_deg` in the given directions (a reverse pass runs
+/// from `span_deg` down), `per_pass` samples each of the noise `noise(u)` of a uniform `u` in
+/// [0, 1) plus `signal(pass, direction, angle)`, with the default histogram settings.
+pub(crate) fn stroke_passes_hist(
+    directions: &[crate::angle::Direction],
+    span_deg: f64,
+    per_pass: usize,
+    noise: fn(f64) -> f64,
+    seed: u64,
+    signal: impl Fn(usize, crate::angle::Direction, f64) -> f64,
+) -> crate::histogram::AngleHistogram {
+    let mut next = uniform_lcg(seed);
+    let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
+    for (p, &d) in directions.iter().enumerate() {
+        let start = angle.len();
+        for i in 0..per_pass {
+            let a = i as f64 * span_deg / per_pass as f64;
+            let a = if d == crate::angle::Direction::Reverse {
+                span_deg - a
+            } else {
+                a
+            };
+            angle.push(a);
+            amp.push(noise(next()) + signal(p, d, a));
+            dir.push(d);
+        }
+        passes.push(pass_to_end(start, &angle, &dir));
+    }
+    crate::histogram::build(
+        &angle,
+        &amp,
+        &dir,
+        &passes,
+        &crate::histogram::HistogramConfig::default(),
+    )
+    .unwrap()
+}
