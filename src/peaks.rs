@@ -373,8 +373,8 @@ pub struct PeakAnalysis {
     /// Groups, by angle.
     pub groups: Vec<PeakGroup>,
     /// Bands that cleared their threshold but failed a recurrence check (the direction check
-    /// or the strongest-pass-out check): possible one-off impulses. Empty when no band was
-    /// checked. [`crate::companion`] takes no companion from them.
+    /// or the strongest-pass-out check): possible one-off impulses, one flag per band.
+    /// [`crate::companion`] takes companions from them only on records with few of them.
     pub rejected_as_impulse: Vec<bool>,
     /// [`PeakConfig::independent_per_term`] of the thresholds (pass-peak statistic).
     pub independent_per_term: f64,
