@@ -281,6 +281,7 @@ mod tests {
     use crate::histogram::{build, HistogramConfig};
     use crate::matching::MatchConfig;
     use crate::peaks::{find, PeakConfig};
+    use crate::testutil::rayleigh;
 
     fn hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
         let mut next = crate::testutil::uniform_lcg(seed);
@@ -290,7 +291,7 @@ mod tests {
             .iter()
             .map(|&a| {
                 // A Rayleigh envelope (the envelope of Gaussian noise).
-                let mut x = (-2.0 * (1.0 - next()).ln()).sqrt();
+                let mut x = rayleigh(next());
                 for &(at, height) in bumps {
                     if (a - at).abs() < 0.02 {
                         x += height;
@@ -343,7 +344,6 @@ mod tests {
         seed: u64,
     ) -> AngleHistogram {
         use Direction::{Forward, Reverse};
-        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
         crate::testutil::stroke_passes_hist(
             &[Forward, Reverse, Forward, Reverse],
             300.0,

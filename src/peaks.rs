@@ -1367,6 +1367,7 @@ mod tests {
     use super::*;
     use crate::angle::Direction;
     use crate::histogram::{build, HistogramConfig};
+    use crate::testutil::rayleigh;
 
     /// Twelve passes of a 120° stroke, 40 samples a degree, Rayleigh noise; a hit of height 5
     /// at 60° on every pass, and one impulse of height 10 (twice the hit) on one pass each at
@@ -1796,7 +1797,6 @@ mod tests {
     /// let coincidences through, and not far below, which would drop weak recurring hits.
     #[test]
     fn trimmed_thresholds_hold_their_level_on_noise() {
-        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
         let dirs = [
             Direction::Forward,
             Direction::Reverse,
@@ -1833,22 +1833,17 @@ mod tests {
     /// noise) and a one-off impulse of `spike` at 130.5° during the forward pass.
     fn one_pass_each_way_hist(exit: f64, spike: f64, seed: u64) -> AngleHistogram {
         use Direction::{Forward, Reverse};
-        built_passes_hist(
-            &[Forward, Reverse],
-            |u| (-2.0 * (1.0 - u).ln()).sqrt(),
-            seed,
-            |p, d, a| {
-                let exit_deg = if d == Forward { 57.5 } else { 50.5 };
-                let mut x = 0.0;
-                if (a - exit_deg).abs() < 0.02 {
-                    x += exit;
-                }
-                if p == 0 && (a - 130.5).abs() < 0.02 {
-                    x += spike;
-                }
-                x
-            },
-        )
+        built_passes_hist(&[Forward, Reverse], rayleigh, seed, |p, d, a| {
+            let exit_deg = if d == Forward { 57.5 } else { 50.5 };
+            let mut x = 0.0;
+            if (a - exit_deg).abs() < 0.02 {
+                x += exit;
+            }
+            if p == 0 && (a - 130.5).abs() < 0.02 {
+                x += spike;
+            }
+            x
+        })
     }
 
     /// With one pass each way the other direction is searched over the peak's band ± 1 and a
@@ -1921,7 +1916,6 @@ mod tests {
     /// out (`two_out_from_passes` = 3) drops it and keeps the hit.
     #[test]
     fn leaving_two_passes_out_drops_a_two_impulse_coincidence() {
-        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
         let dirs = [Direction::Forward, Direction::Reverse, Direction::Forward];
         for seed in 1..6 {
             let h = built_passes_hist(&dirs, rayleigh, 40 + seed, |p, _, a| {
@@ -2122,7 +2116,6 @@ mod tests {
         let at =
             |a: &PeakAnalysis, deg: f64| a.groups.iter().any(|g| (g.angle_deg - deg).abs() < 1.0);
         for seed in 1..6 {
-            let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
             let h = spiked_passes_hist(
                 &[Direction::Forward; 3],
                 5.0,
@@ -2181,7 +2174,6 @@ mod tests {
     /// ([`crate::histogram::trimmed_passes`]) the band keeps it.
     #[test]
     fn a_hit_on_two_of_four_passes_survives_the_strongest_pass_out_check() {
-        let rayleigh = |u: f64| (-2.0 * (1.0 - u).ln()).sqrt();
         for seed in 1..6 {
             let h = spiked_passes_hist(
                 &[Direction::Forward; 4],

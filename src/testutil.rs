@@ -13,6 +13,12 @@ pub(crate) fn uniform_lcg(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// A Rayleigh sample (the envelope of unit Gaussian noise) from a uniform `u` in [0, 1), by
+/// inversion.
+pub(crate) fn rayleigh(u: f64) -> f64 {
+    (-2.0 * (1.0 - u).ln()).sqrt()
+}
+
 /// The pass of the samples `start..` to the end of `angle_deg` so far, in the direction of its
 /// first sample: what a fixture that builds passes one after the other appends.
 pub(crate) fn pass_to_end(
