@@ -69,6 +69,27 @@
 //! [`crate::matching`] (a comb of hits at the characteristic angle) is what rejects scattered
 //! impulses.
 //!
+//! # Slip drift
+//! Cage slip moves a hit's shaft angle from pass to pass: the balls fall behind their
+//! kinematic place by an amount that varies along the record, so over a long record an edge
+//! wanders over a few degrees (dev case 1320, an outer race spall struck on six passes: one
+//! edge's hits between 99.2° and 101.5°, the other's between 93.3° and 95.6°). A 1° band then
+//! holds the hit on one or two passes, and a check that leaves each band's strongest passes
+//! out ([`crate::peaks`]) sees nothing recur. [`PassConsistency::drift`] keeps, per band and
+//! pass, the score of the wider window `b ± R` ([`ConsistencyConfig::drift_bands`], default 2:
+//! 5° at 1° bands), scored as in step 3 and self-scaled (divided by its median over all cells
+//! / ln 2) so that noise gives standard exponentials. [`PassConsistency::drift_tail_at`] leaves
+//! a band's `t` strongest passes out as possible impulses, whatever they hold, and asks
+//! whether a strict majority of the rest stands above noise: with `x` the `m`-th largest
+//! remaining score, `m = ⌊(n − t)/2⌋ + 1`, the tail is `P(K ≥ m)`, `K ~ Binomial(n − t,
+//! e^{−x})`. An order statistic rather than a sum, so that one more strong impulse in the
+//! window cannot carry the test: with the sum of the remaining scores, a third impulse
+//! within ± 2 bands passed it on impulse-rich records (dev case 1172, healthy, an impulse a
+//! second: three impulses within 3°). With the null taken over all `n` passes (`P(K ≥ t +
+//! m)`, `K ~ Binomial(n, e^{−x})`), two impulses within the window left noise that passed on
+//! 4 of 40 seeds at 0.01; the null over the `n − t` passes left, which are noise whatever the
+//! strongest held, is the one the count test uses (its strongest pass left out).
+//!
 //! # Streaming
 //! [`ConsistencyAccumulator::push`] takes a chunk of samples of one pass and may be called
 //! chunk by chunk, in any order of passes; [`ConsistencyAccumulator::finish`] does the rest.
@@ -121,6 +142,9 @@ pub struct ConsistencyConfig {
     pub min_passes: u32,
     /// Family-wise false-alarm probability of the test over the bands tested. Default 0.01.
     pub false_alarm_probability: f64,
+    /// `R`: the reach of the slip-drift count ([`PassConsistency::drift`]), bands: a pass hits
+    /// band `b` if a cell within `b ± R` exceeds. Default 2.
+    pub drift_bands: usize,
 }
 
 impl Default for ConsistencyConfig {
@@ -131,6 +155,7 @@ impl Default for ConsistencyConfig {
             neighbour_bands: 1,
             min_passes: 3,
             false_alarm_probability: 0.01,
+            drift_bands: 2,
         }
     }
 }
@@ -188,6 +213,11 @@ pub struct PassConsistency {
     /// [`crate::peaks::PeakConfig::two_out_coincidences`] the diagnosis leaves two out there
     /// (see the module docs).
     pub two_impulse_coincidences: f64,
+    /// The slip-drift scores of every band (from `first_band` on, as `bands`): one per pass
+    /// that covered it, the window `b ± R` ([`ConsistencyConfig::drift_bands`]) scored as in
+    /// the count test and self-scaled to a standard exponential under noise (divided by
+    /// median/ln 2), largest first. [`PassConsistency::drift_tail_at`] tests them.
+    pub drift: Vec<Vec<f64>>,
 }
 
 impl PassConsistency {
@@ -198,6 +228,27 @@ impl PassConsistency {
             .ok()
             .and_then(|b| self.bands.get(b))
             .filter(|c| c.passes > 0)
+    }
+
+    /// The slip-drift test of the band holding an angle ([`PassConsistency::drift`]), its
+    /// `leave_out` strongest passes (`t`) left out as possible one-off impulses: the number of
+    /// passes `n` that covered it, and the probability that noise alone puts a strict
+    /// majority of the passes that remain, `m = ⌊(n − t)/2⌋ + 1` of them, as high as the
+    /// `m`-th largest score `x` among them: `P(K ≥ m)` for `K ~ Binomial(n − t, e^{−x})` (a
+    /// score exceeds `x` with probability `e^{−x}` under noise). The passes left out are
+    /// taken as impulses, whatever they hold, and the rest as noise: the null of the count
+    /// test with its strongest pass left out. `None` where no pass remains.
+    pub fn drift_tail_at(&self, angle_deg: f64, leave_out: usize) -> Option<(usize, f64)> {
+        let b = (angle_deg / self.bin_width_deg).floor() as i64 - self.first_band;
+        let scores = usize::try_from(b).ok().and_then(|b| self.drift.get(b))?;
+        let n = scores.len();
+        if n <= leave_out {
+            return None;
+        }
+        let rest = n - leave_out;
+        let m = rest / 2 + 1;
+        let x = scores[leave_out + m - 1];
+        Some((n, binomial_upper_tail(m as u32, rest as u32, (-x).exp())))
     }
 }
 
@@ -237,6 +288,40 @@ impl PassCells {
 pub struct ConsistencyAccumulator {
     bin_width_deg: f64,
     passes: Vec<PassCells>,
+}
+
+/// The window counts of [`ConsistencyAccumulator::window_counts`].
+#[derive(Debug, Clone)]
+struct WindowCounts {
+    /// Passes that covered each band.
+    n: Vec<u32>,
+    /// Passes that hit each band.
+    k: Vec<u32>,
+    /// The self-calibrated per-pass hit rate.
+    p0: f64,
+    /// Bands of at least `min_passes` passes.
+    bands_tested: usize,
+}
+
+impl WindowCounts {
+    /// Every band's counts and tail probability, with the strongest pass left out (one
+    /// impulse must not count for itself); verdicts undetermined.
+    fn bands(&self) -> Vec<BandConsistency> {
+        self.n
+            .iter()
+            .zip(&self.k)
+            .map(|(&n, &k)| BandConsistency {
+                passes_hit: k,
+                passes: n,
+                tail_probability: binomial_upper_tail(
+                    k.saturating_sub(1),
+                    n.saturating_sub(1),
+                    self.p0,
+                ),
+                verdict: BandVerdict::Undetermined,
+            })
+            .collect()
+    }
 }
 
 impl ConsistencyAccumulator {
@@ -296,6 +381,7 @@ impl ConsistencyAccumulator {
             tail_threshold: 0.0,
             one_off_rate: 0.0,
             two_impulse_coincidences: 0.0,
+            drift: Vec::new(),
         };
         let mut scaled: Vec<f64> = Vec::new();
         let (mut lo, mut hi) = (i64::MAX, i64::MIN);
@@ -315,69 +401,12 @@ impl ConsistencyAccumulator {
         let pi = cfg.cell_exceedance.clamp(1e-12, 1.0);
         let r = cfg.neighbour_bands;
         let nb = (hi - lo + 1) as usize;
-        // Pass 1: every covered cell's window b ± r as one cell (its maximum and its samples),
-        // scored as −ln P(noise maximum above it).
-        let mut scores: Vec<Vec<f64>> = Vec::with_capacity(self.passes.len());
-        let mut all_scores: Vec<f64> = Vec::new();
-        for p in &self.passes {
-            let mut row = vec![f64::NAN; p.count.len()];
-            for (i, score) in row.iter_mut().enumerate() {
-                if p.count[i] == 0 {
-                    continue;
-                }
-                let a = i.saturating_sub(r);
-                let z = (i + r).min(p.count.len() - 1);
-                let x = p.max_sq[a..=z].iter().cloned().fold(0.0, f64::max);
-                let m: u32 = p.count[a..=z].iter().sum();
-                *score = -max_tail(m, x / mu).max(f64::MIN_POSITIVE).ln();
-                all_scores.push(*score);
-            }
-            scores.push(row);
-        }
-        // Under noise the score is a standard exponential (−ln of a uniform tail), whose
-        // 1 − π quantile is ln(1/π) = ln(1/π)/ln 2 × its median. The envelope's samples are
-        // correlated over about 1 / bandwidth, which shifts the scores, so the scale is taken
-        // from the median of all cells (robust: hits and impulses fill few) rather than
-        // assumed.
-        let q = median(&mut all_scores) / std::f64::consts::LN_2 * (1.0 / pi).ln();
-        let mut n = vec![0u32; nb];
-        let mut k = vec![0u32; nb];
-        for (p, row) in self.passes.iter().zip(&scores) {
-            for (i, &u) in row.iter().enumerate() {
-                if u.is_nan() {
-                    continue;
-                }
-                let b = (p.first_band + i as i64 - lo) as usize;
-                n[b] += 1;
-                if u > q {
-                    k[b] += 1;
-                }
-            }
-        }
-        let mut rates: Vec<f64> = (0..nb)
-            .filter(|&b| n[b] >= cfg.min_passes.max(1))
-            .map(|b| k[b] as f64 / n[b] as f64)
-            .collect();
-        let bands_tested = rates.len();
-        let p0 = if rates.is_empty() {
-            pi
-        } else {
-            pi.max(median(&mut rates))
-        }
-        .min(1.0);
-        let bands = (0..nb)
-            .map(|b| BandConsistency {
-                passes_hit: k[b],
-                passes: n[b],
-                // The strongest pass is left out: one impulse must not count for itself.
-                tail_probability: binomial_upper_tail(
-                    k[b].saturating_sub(1),
-                    n[b].saturating_sub(1),
-                    p0,
-                ),
-                verdict: BandVerdict::Undetermined,
-            })
-            .collect();
+        let counts = self.window_counts(mu, lo, nb, r, pi, cfg.min_passes);
+        let n = counts.n.clone();
+        let drift = self.drift_scores(mu, lo, nb, cfg.drift_bands);
+        let p0 = counts.p0;
+        let bands_tested = counts.bands_tested;
+        let bands = counts.bands();
         let one_off_rate = self.one_off_rate(mu, lo, &n, r, cfg.false_alarm_probability);
         let window = (2 * r + 1) as f64;
         let two_impulse_coincidences: f64 = n
@@ -397,10 +426,107 @@ impl ConsistencyAccumulator {
             tail_threshold: 0.0,
             one_off_rate,
             two_impulse_coincidences,
+            drift,
             ..empty
         };
         out.judge(bands_tested, cfg);
         out
+    }
+
+    /// Step 3 of the module docs for windows `b ± r`: every covered cell's window as one cell
+    /// (its maximum and its samples), scored as `u = −ln P(noise maximum above it)`, per pass
+    /// and band of the pass (NaN where the pass has no sample), and the median of all scores.
+    fn window_scores(&self, mu: f64, r: usize) -> (Vec<Vec<f64>>, f64) {
+        let mut scores: Vec<Vec<f64>> = Vec::with_capacity(self.passes.len());
+        let mut all_scores: Vec<f64> = Vec::new();
+        for p in &self.passes {
+            let mut row = vec![f64::NAN; p.count.len()];
+            for (i, score) in row.iter_mut().enumerate() {
+                if p.count[i] == 0 {
+                    continue;
+                }
+                let a = i.saturating_sub(r);
+                let z = (i + r).min(p.count.len() - 1);
+                let x = p.max_sq[a..=z].iter().cloned().fold(0.0, f64::max);
+                let m: u32 = p.count[a..=z].iter().sum();
+                *score = -max_tail(m, x / mu).max(f64::MIN_POSITIVE).ln();
+                all_scores.push(*score);
+            }
+            scores.push(row);
+        }
+        let med = median(&mut all_scores);
+        (scores, med)
+    }
+
+    /// [`PassConsistency::drift`]: per band (from `lo`, `nb` of them) the window scores
+    /// (`b ± r`) of the passes that covered it, self-scaled, largest first.
+    fn drift_scores(&self, mu: f64, lo: i64, nb: usize, r: usize) -> Vec<Vec<f64>> {
+        let (scores, med) = self.window_scores(mu, r);
+        let unit = (med / std::f64::consts::LN_2).max(f64::MIN_POSITIVE);
+        let mut out: Vec<Vec<f64>> = vec![Vec::new(); nb];
+        for (p, row) in self.passes.iter().zip(&scores) {
+            for (i, &u) in row.iter().enumerate() {
+                if !u.is_nan() {
+                    out[(p.first_band + i as i64 - lo) as usize].push(u / unit);
+                }
+            }
+        }
+        for band in &mut out {
+            band.sort_unstable_by(|a, b| b.total_cmp(a));
+        }
+        out
+    }
+
+    /// Steps 3–5 of the module docs for windows `b ± r`: per band (indexed from `lo`, `nb` of
+    /// them) the passes that covered it and the passes that hit it, and the self-calibrated
+    /// rate `p0` over bands of at least `min_passes` passes.
+    fn window_counts(
+        &self,
+        mu: f64,
+        lo: i64,
+        nb: usize,
+        r: usize,
+        pi: f64,
+        min_passes: u32,
+    ) -> WindowCounts {
+        let (scores, med) = self.window_scores(mu, r);
+        // Under noise the score is a standard exponential (−ln of a uniform tail), whose
+        // 1 − π quantile is ln(1/π) = ln(1/π)/ln 2 × its median. The envelope's samples are
+        // correlated over about 1 / bandwidth, which shifts the scores, so the scale is taken
+        // from the median of all cells (robust: hits and impulses fill few) rather than
+        // assumed.
+        let q = med / std::f64::consts::LN_2 * (1.0 / pi).ln();
+        let mut n = vec![0u32; nb];
+        let mut k = vec![0u32; nb];
+        for (p, row) in self.passes.iter().zip(&scores) {
+            for (i, &u) in row.iter().enumerate() {
+                if u.is_nan() {
+                    continue;
+                }
+                let b = (p.first_band + i as i64 - lo) as usize;
+                n[b] += 1;
+                if u > q {
+                    k[b] += 1;
+                }
+            }
+        }
+        let mut rates: Vec<f64> = (0..nb)
+            .filter(|&b| n[b] >= min_passes.max(1))
+            .map(|b| k[b] as f64 / n[b] as f64)
+            .collect();
+        let bands_tested = rates.len();
+        let p0 = if rates.is_empty() {
+            pi
+        } else {
+            pi.max(median(&mut rates))
+        }
+        .min(1.0);
+        WindowCounts {
+            n,
+            k,
+            p0,
+            bands_tested,
+        }
     }
 
     /// `p_e` of [`PassConsistency::one_off_rate`]: single cells whose score
@@ -836,6 +962,75 @@ mod tests {
         // On a single pass no band is shared: nothing is counted.
         let data = strokes(1, 60.0, 20, &[(0, 20.2, 14.0)], 9);
         assert_eq!(run(&data, 1.0, &cfg, 97).one_off_rate, 0.0);
+    }
+
+    #[test]
+    fn drift_tail_is_the_tail_of_a_majority_of_the_weaker_passes() {
+        // The slow reference: t passes hold impulses (scores far above noise), the other
+        // n − t noise (standard exponentials); count how often a strict majority of those
+        // n − t exceeds x.
+        let mut rng = Rng(0x5eed);
+        for &(n, t, x) in &[(3usize, 1usize, 0.3), (4, 1, 0.8), (6, 2, 0.5), (9, 2, 0.8)] {
+            let m = (n - t) / 2 + 1;
+            let draws = 200_000;
+            let over = (0..draws)
+                .filter(|_| {
+                    let e: Vec<f64> = (0..n - t).map(|_| -rng.next().ln()).collect();
+                    e.iter().filter(|&&u| u > x).count() >= m
+                })
+                .count();
+            // The band's scores, largest first: t impulses, m − 1 passes above x, x, and the
+            // rest below it; the test reads the m-th largest after the impulses.
+            let scores: Vec<f64> = (0..n)
+                .map(|i| match i {
+                    i if i < t => 100.0 - i as f64,
+                    i if i < t + m - 1 => x + 10.0 - i as f64 * 0.1,
+                    i if i == t + m - 1 => x,
+                    _ => 0.5 * x,
+                })
+                .collect();
+            let c = PassConsistency {
+                bin_width_deg: 1.0,
+                first_band: 0,
+                bands: Vec::new(),
+                noise_mean_sq: 1.0,
+                background_rate: 0.05,
+                bands_tested: 0,
+                tail_threshold: 0.0,
+                one_off_rate: 0.0,
+                two_impulse_coincidences: 0.0,
+                drift: vec![scores],
+            };
+            let (passes, p) = c.drift_tail_at(0.5, t).unwrap();
+            let simulated = over as f64 / draws as f64;
+            assert_eq!(passes, n);
+            assert!((p - simulated).abs() < 0.01, "n {n}: {p} vs {simulated}");
+        }
+    }
+
+    #[test]
+    fn a_hit_that_drifts_across_bands_recurs_within_the_drift_window() {
+        // Eight passes over 60°, 1° bands: a hit on every pass that drifts by 0.75° a pass
+        // from 27.2° to 32.45°, so that no band holds it on more than two passes. Two impulses
+        // on other passes at 45.2° and 46.2°.
+        let hits: Vec<(usize, f64, f64)> = (0..8)
+            .map(|p| (p, 27.2 + 0.75 * p as f64, 8.0))
+            .chain([(1, 45.2, 14.0), (6, 46.2, 14.0)])
+            .collect();
+        let cfg = ConsistencyConfig::default();
+        for seed in 1..=10 {
+            let c = run(&strokes(8, 60.0, 20, &hits, seed), 1.0, &cfg, 53);
+            // The ± 1 count misses the drifting hit on most passes...
+            assert!(c.at(29.5).unwrap().passes_hit <= 5, "seed {seed}");
+            // ...the drift window sees it on 7 of 8 passes, far beyond noise.
+            let (passes, p) = c.drift_tail_at(29.5, 2).unwrap();
+            assert_eq!(passes, 8);
+            assert!(p < 1e-6, "seed {seed}: {p}");
+            // Two impulses in the window leave noise once the two strongest passes are out: not
+            // significant at the level the diagnosis uses with ten candidate peaks (0.01 / 10).
+            let (_, p) = c.drift_tail_at(45.5, 2).unwrap();
+            assert!(p > 1e-3, "seed {seed}: {p}");
+        }
     }
 
     #[test]

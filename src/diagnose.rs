@@ -608,7 +608,7 @@ pub(crate) fn conclude(
             .min(histogram::TRIMMED_MIN_PASSES as u32);
     }
     let peak_cfg = &peak_cfg;
-    let peaks = peaks::find(&hist, peak_cfg);
+    let peaks = peaks::find_with_drift(&hist, peak_cfg, Some(&consistency));
     let peaks = peaks::require_consistency(&hist, peaks, &consistency, peak_cfg);
     let motion = summarise_motion(stats, &hist, &peaks);
     let ev = assess(cfg, &hist, &peaks, orders);

@@ -156,6 +156,24 @@
 //! 0.45 → 0.47, 0.73 → 0.71, 0.24 → 0.12, 0.70 → 0.67. On records without frequent impulses
 //! nothing changes: the one-off rate there is that of noise and of a fault's own one-off hits.
 //!
+//! **Slip drift.** A hit whose shaft angle drifts across bands from pass to pass (cage slip
+//! that varies along the record) fails this check although it recurs: each band holds it on
+//! one or two passes, which leaving the strongest out removes (dev case 1320: six passes,
+//! bands at z 14 whose trimmed z is 0–1). So [`find_with_drift`], which the diagnosis uses,
+//! keeps a peak this check drops when its band's drift test is below
+//! [`PeakConfig::drift_alpha`] (0.01) over the candidate peaks: with the same passes left
+//! out, a strict majority of the rest must stand above noise within the band ± 2
+//! ([`crate::consistency::PassConsistency::drift_tail_at`]; see [`crate::consistency`],
+//! "Slip drift"). The direction check still applies. Measured, against the same build without
+//! it (isolation / detection / false alarms / `unidentified` when not isolable): dev seeds
+//! 1000–1299 0.62 / 0.79 / 0.03 / 0.72 → 0.63 / 0.80 / 0.03 / 0.72, seeds 1300–1599 0.50 /
+//! 0.71 / 0.13 / 0.59 → 0.51 / 0.71 / 0.13 / 0.57, and on a slice no rule had been chosen
+//! on (seeds 2800–3099, `--first 1800`) 0.53 / 0.74 / 0.11 / 0.49 → 0.54 / 0.75 / 0.11 / 0.49:
+//! over the three slices, ten faults isolated that were not and four lost; of the cases that
+//! cannot be isolated, four given a type (three were `unidentified`, one `none`) and two
+//! made `unidentified` (both were `none`). MEASURED_SIM The band search
+//! ([`crate::band`]) scores candidates with [`find`], without it.
+//!
 //! Bands dropped by either check are listed in [`PeakAnalysis::rejected_as_impulse`]: the
 //! companion search ([`crate::companion`]) takes them as companions only on records with
 //! few of them.
@@ -262,6 +280,13 @@ pub struct PeakConfig {
     /// took false alarms from 0.08 to 0.03 but detection from 0.82 to 0.78; 0.5 keeps the
     /// false alarms at 0.03 with detection 0.80. `f64::INFINITY` turns it off.
     pub two_out_coincidences: f64,
+    /// Slip drift: a peak the strongest-pass-out check rejects is kept when the passes that
+    /// hit its band within ± [`ConsistencyConfig::drift_bands`]
+    /// ([`crate::consistency::PassConsistency::drift`]), with the strongest left out, are more
+    /// than the background explains at this family-wise level over the candidate peaks (see
+    /// the module docs, "Slip drift"). Only [`find_with_drift`] applies it. 0 turns it off.
+    /// Default 0.01.
+    pub drift_alpha: f64,
     /// Cross-pass consistency, applied by [`require_consistency`] (see
     /// [`crate::consistency`]). Default [`ConsistencyConfig::default`].
     pub pass_consistency: ConsistencyConfig,
@@ -290,6 +315,7 @@ impl Default for PeakConfig {
             strongest_pass_out_alpha: 0.05,
             two_out_from_passes: 5,
             two_out_coincidences: 0.5,
+            drift_alpha: 0.01,
             pass_consistency: ConsistencyConfig::default(),
             independent_per_term: f64::INFINITY,
         }
@@ -1057,6 +1083,17 @@ fn consistent_across_directions(
 
 /// Finds significant peaks and groups them.
 pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
+    find_with_drift(h, cfg, None)
+}
+
+/// [`find`], with the slip-drift counts of `consistency` ([`PeakConfig::drift_alpha`]):
+/// a peak whose recurrence the strongest-pass-out check denies is kept when its band's
+/// passes, counted over a wider window, recur (see the module docs, "Slip drift").
+pub fn find_with_drift(
+    h: &AngleHistogram,
+    cfg: &PeakConfig,
+    consistency: Option<&PassConsistency>,
+) -> PeakAnalysis {
     let n = h.len();
     let mut counts: Vec<f64> = h
         .counts
@@ -1187,6 +1224,21 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     } else {
         Recurrence::Untestable
     };
+    // Slip drift: the band's passes counted over the wider window, at α over the candidates.
+    let drift_level = cfg.drift_alpha.clamp(0.0, 1.0) / candidates.max(1) as f64;
+    let drifts = |k: usize| {
+        cfg.drift_alpha > 0.0
+            && consistency
+                .and_then(|c| {
+                    let leave_out = if h.passes[k] >= cfg.two_out_from_passes {
+                        2
+                    } else {
+                        crate::histogram::trimmed_passes(h.passes[k] as usize)
+                    };
+                    c.drift_tail_at(h.centre_deg(k), leave_out)
+                })
+                .is_some_and(|(_, p)| p <= drift_level)
+    };
     let mut rejected_as_impulse = vec![false; n];
     for &k in &tested {
         if z[k] <= band_threshold[k] || h.normalised[k] - baseline_amplitude(k) < cfg.min_prominence
@@ -1220,7 +1272,7 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
         } else {
             None
         };
-        if without_strongest == Some(false) {
+        if without_strongest == Some(false) && !drifts(k) {
             rejected_as_impulse[k] = true;
             continue;
         }
@@ -1452,6 +1504,94 @@ mod tests {
         // Without the check the impulses are significant peaks: the test above needs it.
         let all = one_off_impulses(ConsistencyMode::ReportOnly);
         assert!(has_impulse(&all), "{all:?}");
+    }
+
+    /// Six passes over a 120° stroke (three each way), 40 samples a degree, Rayleigh noise,
+    /// and hits `(pass, angle, height)`; the histogram and the per-pass consistency.
+    fn passes_with_hits(
+        hits: &[(usize, f64, f64)],
+        seed: u64,
+    ) -> (AngleHistogram, PassConsistency) {
+        let (passes_n, stroke, per_deg) = (6usize, 120.0, 40usize);
+        let n = (stroke * per_deg as f64) as usize;
+        let mut uniform = crate::testutil::uniform_lcg(seed);
+        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
+        for p in 0..passes_n {
+            let forward = p % 2 == 0;
+            let start = angle.len();
+            for i in 0..n {
+                let x = (i as f64 + 0.5) / per_deg as f64;
+                let a = if forward { x } else { stroke - x };
+                let mut e = rayleigh(uniform());
+                for &(hp, ha, hh) in hits {
+                    if hp == p && (a - ha).abs() < 0.6 / per_deg as f64 {
+                        e += hh;
+                    }
+                }
+                angle.push(a);
+                amp.push(e);
+                dir.push(if forward {
+                    Direction::Forward
+                } else {
+                    Direction::Reverse
+                });
+            }
+            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
+        }
+        let h = build(&angle, &amp, &dir, &passes, &HistogramConfig::default()).unwrap();
+        let mut acc = crate::consistency::ConsistencyAccumulator::new(1.0).unwrap();
+        for (i, p) in passes.iter().enumerate() {
+            let r = p.start..p.end;
+            acc.push(&angle[r.clone()], &amp[r.clone()], &dir[r], i)
+                .unwrap();
+        }
+        let cons = acc.finish(&PeakConfig::default().pass_consistency);
+        (h, cons)
+    }
+
+    fn peak_near(a: &PeakAnalysis, angle_deg: f64) -> bool {
+        a.peaks
+            .iter()
+            .any(|p| (p.angle_deg - angle_deg).abs() < 2.6)
+    }
+
+    #[test]
+    fn a_hit_that_slip_drifts_across_bands_is_kept_by_the_drift_window() {
+        // A hit on every pass that drifts by 0.8° a pass, 58.2° to 62.2°: each 1° band holds
+        // it on one or two passes, so leaving the two strongest out leaves noise there.
+        let hits: Vec<(usize, f64, f64)> =
+            (0..6).map(|p| (p, 58.2 + 0.8 * p as f64, 9.0)).collect();
+        let cfg = PeakConfig::default();
+        let mut kept = 0;
+        for seed in 1..=10 {
+            let (h, cons) = passes_with_hits(&hits, seed);
+            let plain = find(&h, &cfg);
+            assert!(
+                !peak_near(&plain, 60.2),
+                "seed {seed}: the plain check kept it"
+            );
+            let drift = find_with_drift(&h, &cfg, Some(&cons));
+            kept += usize::from(peak_near(&drift, 60.2));
+            let off = PeakConfig {
+                drift_alpha: 0.0,
+                ..cfg
+            };
+            assert_eq!(find_with_drift(&h, &off, Some(&cons)), plain);
+        }
+        // The plain check keeps it on none of them.
+        assert!(kept >= 7, "kept on {kept} of 10 seeds");
+    }
+
+    #[test]
+    fn two_impulses_within_the_drift_window_are_not_kept() {
+        // Two strong one-off impulses 1.5° apart on a forward and a reverse pass.
+        let hits = [(1usize, 40.2, 12.0), (4, 41.7, 12.0)];
+        let cfg = PeakConfig::default();
+        for seed in 1..=40 {
+            let (h, cons) = passes_with_hits(&hits, seed);
+            let drift = find_with_drift(&h, &cfg, Some(&cons));
+            assert!(!peak_near(&drift, 41.0), "seed {seed}: {:?}", drift.peaks);
+        }
     }
 
     fn noisy_hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {

@@ -85,7 +85,9 @@
 //! `EXP_COMP_MARGIN=M` and `EXP_MIN_PROM=P` override the companion search's rise floor and z
 //! margin and the peak stage's prominence floor, `EXP_NO_HIT_SPECTRUM` turns the band
 //! search's hit-spectrum stage off, and `EXP_NO_TWO_OUT` the peak stage's two-passes-out rule
-//! for records of frequent one-off impulses. With `--verbose` each group's cross-pass count carries its
+//! for records of frequent one-off impulses; `EXP_DRIFT_ALPHA=A` and `EXP_DRIFT_BANDS=R` set
+//! the peak stage's slip-drift level and window (`PeakConfig::drift_alpha`,
+//! `ConsistencyConfig::drift_bands`; α = 0 turns it off). With `--verbose` each group's cross-pass count carries its
 //! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined), and the summary
 //! ends with how the verdicts of the cases that cannot be isolated split (the simulated fault
 //! is known, so a typed verdict can be checked).
@@ -175,6 +177,12 @@ fn settings(geometry: BearingGeometry, statistic: BandStatistic) -> DiagnoseConf
     }
     if let Some(v) = env_f64("EXP_COMP_MARGIN") {
         cfg.companion.z_margin = v;
+    }
+    if let Some(v) = env_f64("EXP_DRIFT_ALPHA") {
+        cfg.peaks.drift_alpha = v;
+    }
+    if let Some(v) = env_f64("EXP_DRIFT_BANDS") {
+        cfg.peaks.pass_consistency.drift_bands = v as usize;
     }
     if let Some(v) = env_f64("EXP_MIN_PROM") {
         cfg.peaks.min_prominence = v;
