@@ -1425,59 +1425,18 @@ mod tests {
     /// at 60° on every pass, and one impulse of height 10 (twice the hit) on one pass each at
     /// 25°, 95° and 105°. Returns the peaks' angles with the cross-pass check in `mode`.
     fn one_off_impulses(mode: ConsistencyMode) -> Vec<f64> {
-        let (passes_n, stroke, per_deg) = (12usize, 120.0, 40usize);
-        let n = (stroke * per_deg as f64) as usize;
-        let mut state = 0x9e3779b97f4a7c15u64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
         let impulses = [(1usize, 25.0), (4, 95.0), (7, 105.0)];
-        let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
-        for p in 0..passes_n {
-            let forward = p % 2 == 0;
-            let start = angle.len();
-            for i in 0..n {
-                let x = (i as f64 + 0.5) / per_deg as f64;
-                let a = if forward { x } else { stroke - x };
-                let mut e = (-2.0 * uniform().ln()).sqrt();
-                let near = |c: f64| (a - c).abs() < 0.6 / per_deg as f64;
-                if near(60.0) {
-                    e += 5.0;
-                }
-                if impulses.iter().any(|&(ip, ia)| ip == p && near(ia)) {
-                    e += 10.0;
-                }
-                angle.push(a);
-                amp.push(e);
-                dir.push(if forward {
-                    Direction::Forward
-                } else {
-                    Direction::Reverse
-                });
-            }
-            passes.push(crate::testutil::pass_to_end(start, &angle, &dir));
-        }
-        let hcfg = HistogramConfig {
-            bin_width_deg: 1.0,
-            statistic: BandStatistic::PassPeak,
-        };
-        let h = build(&angle, &amp, &dir, &passes, &hcfg).unwrap();
+        let hits: Vec<(usize, f64, f64)> = (0..12)
+            .map(|p| (p, 60.0, 5.0))
+            .chain(impulses.iter().map(|&(p, a)| (p, a, 10.0)))
+            .collect();
+        let (h, cons) = passes_with_hits(12, &hits, 0x9e3779b97f4a7c15);
         let mut cfg = PeakConfig {
             direction_consistency_z: f64::NEG_INFINITY,
             strongest_pass_out_z: f64::NEG_INFINITY,
             ..PeakConfig::default()
         };
         cfg.pass_consistency.mode = mode;
-        let mut acc = crate::consistency::ConsistencyAccumulator::new(1.0).unwrap();
-        for (i, p) in passes.iter().enumerate() {
-            let r = p.start..p.end;
-            acc.push(&angle[r.clone()], &amp[r.clone()], &dir[r], i)
-                .unwrap();
-        }
-        let cons = acc.finish(&cfg.pass_consistency);
         let found = require_consistency(&h, find(&h, &cfg), &cons, &cfg);
         let g = found
             .groups
@@ -1506,13 +1465,15 @@ mod tests {
         assert!(has_impulse(&all), "{all:?}");
     }
 
-    /// Six passes over a 120° stroke (three each way), 40 samples a degree, Rayleigh noise,
-    /// and hits `(pass, angle, height)`; the histogram and the per-pass consistency.
+    /// `passes_n` passes over a 120° stroke (alternately forward and back), 40 samples a
+    /// degree, Rayleigh noise, and hits `(pass, angle, height)`; the histogram (1° bands,
+    /// pass-peak) and the per-pass consistency.
     fn passes_with_hits(
+        passes_n: usize,
         hits: &[(usize, f64, f64)],
         seed: u64,
     ) -> (AngleHistogram, PassConsistency) {
-        let (passes_n, stroke, per_deg) = (6usize, 120.0, 40usize);
+        let (stroke, per_deg) = (120.0, 40usize);
         let n = (stroke * per_deg as f64) as usize;
         let mut uniform = crate::testutil::uniform_lcg(seed);
         let (mut angle, mut amp, mut dir, mut passes) = (vec![], vec![], vec![], vec![]);
@@ -1564,7 +1525,7 @@ mod tests {
         let cfg = PeakConfig::default();
         let mut kept = 0;
         for seed in 1..=10 {
-            let (h, cons) = passes_with_hits(&hits, seed);
+            let (h, cons) = passes_with_hits(6, &hits, seed);
             let plain = find(&h, &cfg);
             assert!(
                 !peak_near(&plain, 60.2),
@@ -1588,7 +1549,7 @@ mod tests {
         let hits = [(1usize, 40.2, 12.0), (4, 41.7, 12.0)];
         let cfg = PeakConfig::default();
         for seed in 1..=40 {
-            let (h, cons) = passes_with_hits(&hits, seed);
+            let (h, cons) = passes_with_hits(6, &hits, seed);
             let drift = find_with_drift(&h, &cfg, Some(&cons));
             assert!(!peak_near(&drift, 41.0), "seed {seed}: {:?}", drift.peaks);
         }
