@@ -171,7 +171,11 @@
 //! on (seeds 2800–3099, `--first 1800`) 0.53 / 0.74 / 0.11 / 0.49 → 0.54 / 0.75 / 0.11 / 0.49:
 //! over the three slices, ten faults isolated that were not and four lost; of the cases that
 //! cannot be isolated, four given a type (three were `unidentified`, one `none`) and two
-//! made `unidentified` (both were `none`). MEASURED_SIM The band search
+//! made `unidentified` (both were `none`). The simulator's dev set: 0.47 / 0.70 / 0.10 / 0.65
+//! → 0.48 / 0.71 / 0.12 / 0.65, one ball fault isolated and one false alarm more (2000068, a
+//! sine stroke with 36 impulses in 80 s: at a stroke end, where the shaft lingers, impulses
+//! of three of four passes fell within the band ± 2; the null counts noise, not the
+//! impulses a pass's time in the window exposes it to). The band search
 //! ([`crate::band`]) scores candidates with [`find`], without it.
 //!
 //! Bands dropped by either check are listed in [`PeakAnalysis::rejected_as_impulse`]: the
