@@ -142,8 +142,8 @@ pub struct ConsistencyConfig {
     pub min_passes: u32,
     /// Family-wise false-alarm probability of the test over the bands tested. Default 0.01.
     pub false_alarm_probability: f64,
-    /// `R`: the reach of the slip-drift count ([`PassConsistency::drift`]), bands: a pass hits
-    /// band `b` if a cell within `b ± R` exceeds. Default 2.
+    /// `R`: the reach of the slip-drift scores ([`PassConsistency::drift`]), bands: a pass's
+    /// score for band `b` is that of its window `b ± R`. Default 2.
     pub drift_bands: usize,
 }
 
@@ -290,40 +290,6 @@ pub struct ConsistencyAccumulator {
     passes: Vec<PassCells>,
 }
 
-/// The window counts of [`ConsistencyAccumulator::window_counts`].
-#[derive(Debug, Clone)]
-struct WindowCounts {
-    /// Passes that covered each band.
-    n: Vec<u32>,
-    /// Passes that hit each band.
-    k: Vec<u32>,
-    /// The self-calibrated per-pass hit rate.
-    p0: f64,
-    /// Bands of at least `min_passes` passes.
-    bands_tested: usize,
-}
-
-impl WindowCounts {
-    /// Every band's counts and tail probability, with the strongest pass left out (one
-    /// impulse must not count for itself); verdicts undetermined.
-    fn bands(&self) -> Vec<BandConsistency> {
-        self.n
-            .iter()
-            .zip(&self.k)
-            .map(|(&n, &k)| BandConsistency {
-                passes_hit: k,
-                passes: n,
-                tail_probability: binomial_upper_tail(
-                    k.saturating_sub(1),
-                    n.saturating_sub(1),
-                    self.p0,
-                ),
-                verdict: BandVerdict::Undetermined,
-            })
-            .collect()
-    }
-}
-
 impl ConsistencyAccumulator {
     /// A new accumulator for bands of `bin_width_deg`.
     pub fn new(bin_width_deg: f64) -> Result<Self, DiagnoseError> {
@@ -401,12 +367,52 @@ impl ConsistencyAccumulator {
         let pi = cfg.cell_exceedance.clamp(1e-12, 1.0);
         let r = cfg.neighbour_bands;
         let nb = (hi - lo + 1) as usize;
-        let counts = self.window_counts(mu, lo, nb, r, pi, cfg.min_passes);
-        let n = counts.n.clone();
+        let (scores, med) = self.window_scores(mu, r);
+        // Under noise the score is a standard exponential (−ln of a uniform tail), whose
+        // 1 − π quantile is ln(1/π) = ln(1/π)/ln 2 × its median. The envelope's samples are
+        // correlated over about 1 / bandwidth, which shifts the scores, so the scale is taken
+        // from the median of all cells (robust: hits and impulses fill few) rather than
+        // assumed.
+        let q = med / std::f64::consts::LN_2 * (1.0 / pi).ln();
+        let mut n = vec![0u32; nb];
+        let mut k = vec![0u32; nb];
+        for (p, row) in self.passes.iter().zip(&scores) {
+            for (i, &u) in row.iter().enumerate() {
+                if u.is_nan() {
+                    continue;
+                }
+                let b = (p.first_band + i as i64 - lo) as usize;
+                n[b] += 1;
+                if u > q {
+                    k[b] += 1;
+                }
+            }
+        }
+        let mut rates: Vec<f64> = (0..nb)
+            .filter(|&b| n[b] >= cfg.min_passes.max(1))
+            .map(|b| k[b] as f64 / n[b] as f64)
+            .collect();
+        let bands_tested = rates.len();
+        let p0 = if rates.is_empty() {
+            pi
+        } else {
+            pi.max(median(&mut rates))
+        }
+        .min(1.0);
+        let bands = (0..nb)
+            .map(|b| BandConsistency {
+                passes_hit: k[b],
+                passes: n[b],
+                // The strongest pass is left out: one impulse must not count for itself.
+                tail_probability: binomial_upper_tail(
+                    k[b].saturating_sub(1),
+                    n[b].saturating_sub(1),
+                    p0,
+                ),
+                verdict: BandVerdict::Undetermined,
+            })
+            .collect();
         let drift = self.drift_scores(mu, lo, nb, cfg.drift_bands);
-        let p0 = counts.p0;
-        let bands_tested = counts.bands_tested;
-        let bands = counts.bands();
         let one_off_rate = self.one_off_rate(mu, lo, &n, r, cfg.false_alarm_probability);
         let window = (2 * r + 1) as f64;
         let two_impulse_coincidences: f64 = n
@@ -475,58 +481,6 @@ impl ConsistencyAccumulator {
             band.sort_unstable_by(|a, b| b.total_cmp(a));
         }
         out
-    }
-
-    /// Steps 3–5 of the module docs for windows `b ± r`: per band (indexed from `lo`, `nb` of
-    /// them) the passes that covered it and the passes that hit it, and the self-calibrated
-    /// rate `p0` over bands of at least `min_passes` passes.
-    fn window_counts(
-        &self,
-        mu: f64,
-        lo: i64,
-        nb: usize,
-        r: usize,
-        pi: f64,
-        min_passes: u32,
-    ) -> WindowCounts {
-        let (scores, med) = self.window_scores(mu, r);
-        // Under noise the score is a standard exponential (−ln of a uniform tail), whose
-        // 1 − π quantile is ln(1/π) = ln(1/π)/ln 2 × its median. The envelope's samples are
-        // correlated over about 1 / bandwidth, which shifts the scores, so the scale is taken
-        // from the median of all cells (robust: hits and impulses fill few) rather than
-        // assumed.
-        let q = med / std::f64::consts::LN_2 * (1.0 / pi).ln();
-        let mut n = vec![0u32; nb];
-        let mut k = vec![0u32; nb];
-        for (p, row) in self.passes.iter().zip(&scores) {
-            for (i, &u) in row.iter().enumerate() {
-                if u.is_nan() {
-                    continue;
-                }
-                let b = (p.first_band + i as i64 - lo) as usize;
-                n[b] += 1;
-                if u > q {
-                    k[b] += 1;
-                }
-            }
-        }
-        let mut rates: Vec<f64> = (0..nb)
-            .filter(|&b| n[b] >= min_passes.max(1))
-            .map(|b| k[b] as f64 / n[b] as f64)
-            .collect();
-        let bands_tested = rates.len();
-        let p0 = if rates.is_empty() {
-            pi
-        } else {
-            pi.max(median(&mut rates))
-        }
-        .min(1.0);
-        WindowCounts {
-            n,
-            k,
-            p0,
-            bands_tested,
-        }
     }
 
     /// `p_e` of [`PassConsistency::one_off_rate`]: single cells whose score

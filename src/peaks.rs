@@ -1090,9 +1090,10 @@ pub fn find(h: &AngleHistogram, cfg: &PeakConfig) -> PeakAnalysis {
     find_with_drift(h, cfg, None)
 }
 
-/// [`find`], with the slip-drift counts of `consistency` ([`PeakConfig::drift_alpha`]):
-/// a peak whose recurrence the strongest-pass-out check denies is kept when its band's
-/// passes, counted over a wider window, recur (see the module docs, "Slip drift").
+/// [`find`], with the slip-drift test of `consistency` ([`PeakConfig::drift_alpha`]): a
+/// peak whose recurrence the strongest-pass-out check denies is kept when, with the same
+/// passes left out, a majority of the rest shows it within a wider window (see the module
+/// docs, "Slip drift").
 pub fn find_with_drift(
     h: &AngleHistogram,
     cfg: &PeakConfig,
@@ -1228,7 +1229,8 @@ pub fn find_with_drift(
     } else {
         Recurrence::Untestable
     };
-    // Slip drift: the band's passes counted over the wider window, at α over the candidates.
+    // Slip drift: the band's drift test at α over the candidates, leaving out the passes that
+    // `trimmed_at` leaves out.
     let drift_level = cfg.drift_alpha.clamp(0.0, 1.0) / candidates.max(1) as f64;
     let drifts = |k: usize| {
         cfg.drift_alpha > 0.0
