@@ -223,11 +223,15 @@ pub struct PassConsistency {
 impl PassConsistency {
     /// The counts of the band holding an angle, if any pass covered it.
     pub fn at(&self, angle_deg: f64) -> Option<&BandConsistency> {
-        let b = (angle_deg / self.bin_width_deg).floor() as i64 - self.first_band;
-        usize::try_from(b)
-            .ok()
+        self.index_of(angle_deg)
             .and_then(|b| self.bands.get(b))
             .filter(|c| c.passes > 0)
+    }
+
+    /// The index into `bands` (and `drift`) of the band holding an angle, if at or after
+    /// `first_band`.
+    fn index_of(&self, angle_deg: f64) -> Option<usize> {
+        usize::try_from((angle_deg / self.bin_width_deg).floor() as i64 - self.first_band).ok()
     }
 
     /// The slip-drift test of the band holding an angle ([`PassConsistency::drift`]), its
@@ -239,8 +243,7 @@ impl PassConsistency {
     /// taken as impulses, whatever they hold, and the rest as noise: the null of the count
     /// test with its strongest pass left out. `None` where no pass remains.
     pub fn drift_tail_at(&self, angle_deg: f64, leave_out: usize) -> Option<(usize, f64)> {
-        let b = (angle_deg / self.bin_width_deg).floor() as i64 - self.first_band;
-        let scores = usize::try_from(b).ok().and_then(|b| self.drift.get(b))?;
+        let scores = self.index_of(angle_deg).and_then(|b| self.drift.get(b))?;
         let n = scores.len();
         if n <= leave_out {
             return None;
