@@ -75,7 +75,7 @@
 //! `angle_diag::consistency`: drop inconsistent peaks, the default, or only report the counts),
 //! `--consistency-pi P` and `--consistency-alpha A` (its cell exceedance and level),
 //! `--verbose` (one line per case), `--case SEED` (one
-//! case in detail, `--png PATH` draws its histogram; with `EVAL_DUMP=1` in the environment
+//! case in detail, of the simulator's sets too; `--png PATH` draws its histogram; with `EVAL_DUMP=1` in the environment
 //! it also lists the histogram bands around each group and companion, and around the
 //! angles listed in `EVAL_DUMP_AT=A,B,…`), `--write DIR` (write every case as
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
@@ -943,6 +943,89 @@ const VERDICTS: [Verdict; 5] = [
     Verdict::None,
 ];
 
+/// `--case`: what the report leaves out (the band search's candidates, each group's
+/// recurrence and cross-pass counts, with `EVAL_DUMP` the histogram bands around each group,
+/// companion and `EVAL_DUMP_AT` angle), and with `--png` the histogram figure.
+fn print_details(d: &angle_diag::diagnose::Diagnosis, seed: u64, png: Option<String>) {
+    if let Some(sel) = &d.band_selection {
+        if std::env::var_os("EVAL_ALL_CANDIDATES").is_some() {
+            for c in &sel.candidates {
+                println!(
+                    "  candidate {:7.0}-{:7.0} Hz {:?} kurtosis {:7.3} z {:7.1}",
+                    c.lo_hz, c.hi_hz, c.kind, c.kurtosis, c.kurtosis_z
+                );
+            }
+        }
+        for &i in &sel.rescored {
+            let c = &sel.candidates[i];
+            println!(
+                "  rescored {:7.0}-{:7.0} Hz {:?} kurtosis {:7.3} z {:7.1} evidence {:?}",
+                c.lo_hz, c.hi_hz, c.kind, c.kurtosis, c.kurtosis_z, c.evidence
+            );
+        }
+    }
+    for g in &d.peaks.groups {
+        println!(
+            "group {:8.2}°: recurrence {:?}, pass consistency {:?}",
+            g.angle_deg, g.recurrence, g.pass_consistency
+        );
+    }
+    if std::env::var_os("EVAL_DUMP").is_some() {
+        let h = &d.histogram;
+        let centres: Vec<f64> = d
+            .peaks
+            .groups
+            .iter()
+            .map(|g| g.angle_deg)
+            .chain(d.companions.iter().map(|c| c.angle_deg))
+            .chain(
+                std::env::var("EVAL_DUMP_AT")
+                    .ok()
+                    .into_iter()
+                    .flat_map(|v| {
+                        v.split(',')
+                            .filter_map(|x| x.parse::<f64>().ok())
+                            .collect::<Vec<_>>()
+                    }),
+            )
+            .collect();
+        let top: Vec<String> = (0..h.len())
+            .filter(|&k| d.peaks.z[k] > 2.5)
+            .map(|k| format!("{:.1}°:{:.1}", h.centre_deg(k), d.peaks.z[k]))
+            .collect();
+        println!("  bands above z 2.5: {}", top.join(" "));
+        for &centre in &centres {
+            println!("  -- around {centre:.1}°");
+            let c = h.band_of(centre).unwrap_or(0);
+            for k in c.saturating_sub(6)..(c + 7).min(h.len()) {
+                println!(
+                    "  band {:4} {:7.1}° test {:9.4} trimmed {:9.4} terms {:5.1} tterms {:5.1} passes {:2} z {:6.2} fwd {:8.4} rev {:8.4}{}",
+                    k, h.centre_deg(k), h.test[k], h.trimmed.get(k).copied().unwrap_or(f64::NAN),
+                    h.terms[k], h.trimmed_terms.get(k).copied().unwrap_or(f64::NAN), h.passes[k], d.peaks.z[k],
+                    h.by_direction[[0, k]], h.by_direction[[1, k]],
+                    if d.peaks.rejected_as_impulse.get(k) == Some(&true) { " rejected as an impulse" } else { "" }
+                );
+            }
+        }
+    }
+    if let Some(png) = png {
+        let fig = angle_diag::plot::HistogramFigure {
+            histogram: &d.histogram,
+            peaks: &d.peaks,
+            matching: &d.matching,
+            comb_scan: Some(&d.comb_scan),
+            angles: d.angles,
+            title: format!("case {seed}"),
+            subtitle: String::new(),
+        };
+        std::fs::write(
+            png,
+            angle_diag::plot::histogram_png(&fig, 1200, 600).expect("png"),
+        )
+        .expect("write");
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let get = |name: &str| {
@@ -1067,6 +1150,7 @@ fn main() {
         }
         let d = diagnose(&rec, &settings(geometry, statistic)).expect("diagnose");
         println!("{}", angle_diag::report::text(&d, None));
+        print_details(&d, seed, get("--png"));
         return;
     }
     if let Some(seed) = get("--case").and_then(|s| s.parse::<u64>().ok()) {
@@ -1097,83 +1181,7 @@ fn main() {
         let rec = read_back(&csv).expect("round trip");
         let d = diagnose(&rec, &diagnose_config(&case, statistic)).expect("diagnose");
         println!("{}", angle_diag::report::text(&d, None));
-        if let Some(sel) = &d.band_selection {
-            if std::env::var_os("EVAL_ALL_CANDIDATES").is_some() {
-                for c in &sel.candidates {
-                    println!(
-                        "  candidate {:7.0}-{:7.0} Hz {:?} kurtosis {:7.3} z {:7.1}",
-                        c.lo_hz, c.hi_hz, c.kind, c.kurtosis, c.kurtosis_z
-                    );
-                }
-            }
-            for &i in &sel.rescored {
-                let c = &sel.candidates[i];
-                println!(
-                    "  rescored {:7.0}-{:7.0} Hz {:?} kurtosis {:7.3} z {:7.1} evidence {:?}",
-                    c.lo_hz, c.hi_hz, c.kind, c.kurtosis, c.kurtosis_z, c.evidence
-                );
-            }
-        }
-        for g in &d.peaks.groups {
-            println!(
-                "group {:8.2}°: recurrence {:?}, pass consistency {:?}",
-                g.angle_deg, g.recurrence, g.pass_consistency
-            );
-        }
-        if std::env::var_os("EVAL_DUMP").is_some() {
-            let h = &d.histogram;
-            let centres: Vec<f64> = d
-                .peaks
-                .groups
-                .iter()
-                .map(|g| g.angle_deg)
-                .chain(d.companions.iter().map(|c| c.angle_deg))
-                .chain(
-                    std::env::var("EVAL_DUMP_AT")
-                        .ok()
-                        .into_iter()
-                        .flat_map(|v| {
-                            v.split(',')
-                                .filter_map(|x| x.parse::<f64>().ok())
-                                .collect::<Vec<_>>()
-                        }),
-                )
-                .collect();
-            let top: Vec<String> = (0..h.len())
-                .filter(|&k| d.peaks.z[k] > 2.5)
-                .map(|k| format!("{:.1}°:{:.1}", h.centre_deg(k), d.peaks.z[k]))
-                .collect();
-            println!("  bands above z 2.5: {}", top.join(" "));
-            for &centre in &centres {
-                println!("  -- around {centre:.1}°");
-                let c = h.band_of(centre).unwrap_or(0);
-                for k in c.saturating_sub(6)..(c + 7).min(h.len()) {
-                    println!(
-                        "  band {:4} {:7.1}° test {:9.4} trimmed {:9.4} terms {:5.1} tterms {:5.1} passes {:2} z {:6.2} fwd {:8.4} rev {:8.4}{}",
-                        k, h.centre_deg(k), h.test[k], h.trimmed.get(k).copied().unwrap_or(f64::NAN),
-                        h.terms[k], h.trimmed_terms.get(k).copied().unwrap_or(f64::NAN), h.passes[k], d.peaks.z[k],
-                        h.by_direction[[0, k]], h.by_direction[[1, k]],
-                        if d.peaks.rejected_as_impulse.get(k) == Some(&true) { " rejected as an impulse" } else { "" }
-                    );
-                }
-            }
-        }
-        if let Some(png) = get("--png") {
-            let fig = angle_diag::plot::HistogramFigure {
-                histogram: &d.histogram,
-                peaks: &d.peaks,
-                matching: &d.matching,
-                comb_scan: Some(&d.comb_scan),
-                angles: d.angles,
-                title: format!("case {seed}"),
-                subtitle: String::new(),
-            };
-            std::fs::write(
-                png,
-                angle_diag::plot::histogram_png(&fig, 1200, 600).expect("png"),
-            )
-            .expect("write");
-        }
+        print_details(&d, seed, get("--png"));
         return;
     }
     let started = Instant::now();
