@@ -322,7 +322,7 @@ fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
     let name = a.file.display().to_string();
     if verbosity == Verbosity::Verbose {
         eprintln!(
-            "angle-diag: {name}: read and diagnosed {} samples in {:.2} s{}",
+            "angle-diag: {name}: read and diagnosed {} samples in {:.2} s{}; read as {}",
             d.samples,
             t.total_s,
             if t.bytes > 0 {
@@ -330,6 +330,7 @@ fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
             } else {
                 String::new()
             },
+            t.dialect.describe(),
         );
     }
 

@@ -6,6 +6,13 @@
 //!
 //! Conventions:
 //! - Header names are compared after trimming spaces; a UTF-8 byte-order mark is ignored.
+//! - The delimiter may be `,`, `;` or a tab, and a `;` or tab file may write decimal commas
+//!   (`0,25`), as spreadsheets and loggers set up for most of Europe do. [`CsvDialect::sniff`]
+//!   tells which from the header and the rows read with it, and a `;` or tab file is
+//!   rewritten byte for byte, as it is read, into the comma-and-point form below (the comma
+//!   file's fast path is untouched; lines and fields keep their numbers). In such a file a
+//!   comma is a decimal separator; where the first rows showed decimal commas a `.` is refused
+//!   (in `1.234,5` it separates thousands, ambiguously), and a bad cell is shown as written.
 //! - Lines end at `\n` (a `\r` before it is dropped with the cell's white space; a lone `\r`
 //!   is data). Rows are split on commas (a row with a double quote goes through the `csv`
 //!   crate's quoting rules; quoted fields must not contain line breaks), and cells are parsed
@@ -189,6 +196,126 @@ pub struct RawRecording {
     pub sample_rate_hz: f64,
     /// The header names of the columns used: time (if any), acceleration, angle.
     pub columns: [Option<String>; 3],
+    /// The delimiter and decimal separator the file was read with (see [`CsvDialect`]).
+    pub dialect: CsvDialect,
+}
+
+/// How a CSV separates its cells and writes its decimals, as sniffed from the header and the
+/// first rows (see [`CsvDialect::sniff`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CsvDialect {
+    /// The cell delimiter: `,`, `;` or a tab.
+    pub delimiter: u8,
+    /// Decimals written with a comma (`0,25`), as spreadsheets and loggers set up for most
+    /// of Europe write them; only with a `;` or tab delimiter.
+    pub decimal_comma: bool,
+}
+
+impl Default for CsvDialect {
+    fn default() -> Self {
+        Self {
+            delimiter: b',',
+            decimal_comma: false,
+        }
+    }
+}
+
+/// Stands in for a `.` of the data of a decimal-comma file while it is read: no number
+/// contains it, so such a cell is not a number (in `1.234,5` the point is a thousands
+/// separator, which is ambiguous and refused), and [`bad_number`] shows it as the `.` it was.
+const POINT_IN_DECIMAL_COMMA: u8 = 0x1f;
+
+impl CsvDialect {
+    /// The dialect of a file from its header line (without its line break) and the whole
+    /// lines that follow it as far as they have been read (`rows`, empty for a file without
+    /// data).
+    ///
+    /// The delimiter is the first of `;`, tab and `,` that splits the header into two or
+    /// more fields and the first row into as many (outside double quotes); with no data row,
+    /// or none that fits (a ragged first row, whose error then counts its fields against the
+    /// header's), the first that splits the header. A comma file whose names hold no `;` or
+    /// tab is thus read as before. A `;` or tab file writes decimal commas when any of
+    /// `rows` holds a comma, quoted or not (its first rows may well be whole numbers).
+    pub fn sniff(header: &[u8], rows: &[u8]) -> Self {
+        fn fields(line: &[u8], d: u8) -> usize {
+            let mut quoted = false;
+            let mut n = 1;
+            for &c in line {
+                if c == b'"' {
+                    quoted = !quoted;
+                } else if c == d && !quoted {
+                    n += 1;
+                }
+            }
+            n
+        }
+        let first_row = memchr::memchr(b'\n', rows)
+            .map(|i| &rows[..i])
+            .or((!rows.is_empty()).then_some(rows))
+            .map(|r| r.strip_suffix(b"\r").unwrap_or(r));
+        let order = [b';', b'\t', b','];
+        let with_row = first_row.and_then(|row| {
+            order
+                .into_iter()
+                .find(|&d| fields(header, d) >= 2 && fields(row, d) == fields(header, d))
+        });
+        let d = with_row
+            .or_else(|| order.into_iter().find(|&d| fields(header, d) >= 2))
+            .unwrap_or(b',');
+        Self {
+            delimiter: d,
+            decimal_comma: d != b',' && rows.contains(&b','),
+        }
+    }
+
+    /// In words, for reports: "comma-separated", "semicolon-separated, decimal commas", ….
+    pub fn describe(&self) -> String {
+        let d = match self.delimiter {
+            b',' => "comma-separated",
+            b';' => "semicolon-separated",
+            b'\t' => "tab-separated",
+            _ => "separated",
+        };
+        if self.decimal_comma {
+            format!("{d}, decimal commas")
+        } else {
+            d.to_string()
+        }
+    }
+
+    /// Whether reading needs [`Transcoder`] (anything but a comma file).
+    fn transcodes(&self) -> bool {
+        self.delimiter != b','
+    }
+}
+
+/// Rewrites the data of a `;`- or tab-separated file in place into the comma-and-point form
+/// the parser reads, byte for byte and in order (so lines and fields keep their numbers):
+/// outside double quotes the delimiter becomes `,`; every `,` becomes `.` (in such a file a
+/// comma can only be a decimal comma, even one the first rows did not show); and in a file
+/// sniffed as decimal-comma every `.` becomes [`POINT_IN_DECIMAL_COMMA`].
+/// Hand-written: it is a byte map with one bit of state, run only on such files, so the comma
+/// file's fast path stays as it is.
+#[derive(Debug, Clone, Copy)]
+struct Transcoder {
+    dialect: CsvDialect,
+    quoted: bool,
+}
+
+impl Transcoder {
+    fn apply(&mut self, bytes: &mut [u8]) {
+        let d = self.dialect.delimiter;
+        let dc = self.dialect.decimal_comma;
+        for c in bytes {
+            match *c {
+                b'"' => self.quoted = !self.quoted,
+                b',' => *c = b'.',
+                b'.' if dc => *c = POINT_IN_DECIMAL_COMMA,
+                x if x == d && !self.quoted => *c = b',',
+                _ => {}
+            }
+        }
+    }
 }
 
 fn csv_error(path: &Path, e: &csv::Error) -> IngestError {
@@ -262,6 +389,7 @@ struct Layout {
     /// Per header column, the values it feeds ([`ACCEL`], [`ANGLE`], [`TIME`] bits); 0 for a
     /// column that is skipped without parsing.
     feeds: Vec<u8>,
+    dialect: CsvDialect,
 }
 
 /// A CSV read in chunks of rows, in memory that does not grow with the file: the header is
@@ -308,13 +436,24 @@ impl<R: Read> CsvReader<R> {
     pub fn new(reader: R, path: &Path, cfg: &IngestConfig) -> Result<Self, IngestError> {
         let mut input = Input::new(reader);
         let mut record = csv::ByteRecord::new();
+        let mut dialect = CsvDialect::default();
         let got = match input.fill().map_err(|e| read_error(path, 1, e))? {
             Some(end) => {
                 let a = input.start;
                 let b = a + memchr::memchr(b'\n', &input.buf[a..end]).unwrap_or(end - a);
+                let header_line = input.buf[a..b].to_vec();
                 input.start = b + 1;
-                // The header may quote its names: the csv crate reads it.
-                let mut rdr = line_reader(&input.buf[a..b]);
+                // The rows read with the header, for the dialect (read on for one at least).
+                let rows_end = input.fill().map_err(|e| read_error(path, 2, e))?;
+                let rows = rows_end.map_or(&[][..], |end| &input.buf[input.start..end]);
+                let header = header_line.strip_suffix(b"\r").unwrap_or(&header_line);
+                dialect = CsvDialect::sniff(header, rows);
+                if dialect.transcodes() {
+                    input.transcode(dialect);
+                }
+                // The header may quote its names: the csv crate reads it, with the file's own
+                // delimiter (its names are not transcoded: a `.` or `,` in a name stays).
+                let mut rdr = line_reader(&header_line, dialect.delimiter);
                 rdr.read_byte_record(&mut record)
                     .map_err(|e| csv_error(path, &e))?
             }
@@ -381,6 +520,7 @@ impl<R: Read> CsvReader<R> {
                 path: path.to_path_buf(),
                 header,
                 feeds,
+                dialect,
             },
             accel_col,
             angle_col,
@@ -406,6 +546,11 @@ impl<R: Read> CsvReader<R> {
             name(self.accel_col),
             name(self.angle_col),
         ]
+    }
+
+    /// The delimiter and decimal separator the file is read with.
+    pub fn dialect(&self) -> CsvDialect {
+        self.layout.dialect
     }
 
     /// Data rows read so far.
@@ -710,7 +855,7 @@ fn slow_row(
     };
     let quoted = text.contains(&b'"');
     if quoted {
-        let mut rdr = line_reader(text);
+        let mut rdr = line_reader(text, b',');
         rdr.read_byte_record(record)
             .map_err(|e| csv_error(&layout.path, &e))?;
         for (i, f) in record.iter().enumerate() {
@@ -738,6 +883,18 @@ fn slow_row(
         } else {
             text.split(|&c| c == b',').nth(col).unwrap_or(&[]).to_vec()
         };
+        let cell = if layout.dialect.decimal_comma {
+            // Shown as it is in the file.
+            cell.iter()
+                .map(|&c| match c {
+                    b'.' => b',',
+                    POINT_IN_DECIMAL_COMMA => b'.',
+                    c => c,
+                })
+                .collect()
+        } else {
+            cell
+        };
         return Err(bad_number(&layout.path, &layout.header, line, col, &cell));
     }
     Ok(Some(vals))
@@ -746,9 +903,10 @@ fn slow_row(
 /// The csv crate's reader of one line (header or quoted row), its record ending only at
 /// `\n` as every other line does: a lone `\r` is data, not the end of the row (a `\r` before
 /// the `\n` stays in the last cell, which trimming drops).
-fn line_reader(text: &[u8]) -> csv::Reader<&[u8]> {
+fn line_reader(text: &[u8], delimiter: u8) -> csv::Reader<&[u8]> {
     csv::ReaderBuilder::new()
         .has_headers(false)
+        .delimiter(delimiter)
         .flexible(true)
         .terminator(csv::Terminator::Any(b'\n'))
         .from_reader(text)
@@ -895,6 +1053,9 @@ struct Input<R> {
     /// `buf[start..searched]` holds no line break (so a refill scans only the new bytes).
     searched: usize,
     eof: bool,
+    /// Set for a file that is not plain comma-separated: applied to every byte after the
+    /// header as it is read.
+    transcoder: Option<Transcoder>,
 }
 
 impl<R: Read> Input<R> {
@@ -906,7 +1067,19 @@ impl<R: Read> Input<R> {
             end: 0,
             searched: 0,
             eof: false,
+            transcoder: None,
         }
+    }
+
+    /// From here on, reads `dialect`: the bytes after `start` already read are rewritten now,
+    /// the rest as they come in.
+    fn transcode(&mut self, dialect: CsvDialect) {
+        let mut t = Transcoder {
+            dialect,
+            quoted: false,
+        };
+        t.apply(&mut self.buf[self.start..self.end]);
+        self.transcoder = Some(t);
     }
 
     /// The end (one past its line break) of the last whole line in `buf[start..]`, reading
@@ -955,6 +1128,9 @@ impl<R: Read> Input<R> {
             if got == 0 {
                 self.eof = true;
             }
+            if let Some(t) = &mut self.transcoder {
+                t.apply(&mut self.buf[self.end..self.end + got]);
+            }
             self.end += got;
         }
     }
@@ -982,6 +1158,7 @@ pub fn read_csv<R: Read>(
         angle_raw: all.angle_raw,
         sample_rate_hz,
         columns: rdr.columns(),
+        dialect: rdr.dialect(),
     })
 }
 
@@ -990,6 +1167,7 @@ mod reference;
 
 #[cfg(test)]
 mod tests {
+    use super::reference::Dribble;
     use super::*;
     use crate::testutil::uniform_lcg;
 
@@ -1126,6 +1304,153 @@ mod tests {
             matches!(e, IngestError::BadNumber { line: 3, ref value, .. } if value == "x"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn the_dialect_is_sniffed_from_the_header_and_the_first_rows() {
+        let sniff = |h: &str, r: &str| CsvDialect::sniff(h.as_bytes(), r.as_bytes());
+        let d = |delimiter: u8, decimal_comma: bool| CsvDialect {
+            delimiter,
+            decimal_comma,
+        };
+        assert_eq!(sniff("t,acc,ang", "0.1,2,3\n"), d(b',', false));
+        assert_eq!(sniff("t;acc;ang", "0,1;2;3\n"), d(b';', true));
+        assert_eq!(sniff("t;acc;ang", "0.1;2;3\r\n"), d(b';', false));
+        assert_eq!(sniff("t\tacc\tang", "0.1\t2\t3"), d(b'\t', false));
+        assert_eq!(sniff("t\tacc\tang", "0,1\t2\t3\n"), d(b'\t', true));
+        // A first row of whole numbers: the rows after it show the decimal commas.
+        assert_eq!(sniff("t;acc;ang", "0;0;0\n0,1;2,5;3\n"), d(b';', true));
+        // A comma inside a name, quoted or not, does not make a comma file.
+        assert_eq!(
+            sniff("Zeit [s];Beschl., y;Winkel", "0,1;2,5;3\n"),
+            d(b';', true)
+        );
+        assert_eq!(sniff("\"a;b\",acc,ang", "1,2,3\n"), d(b',', false));
+        // Quoted decimal commas count.
+        assert_eq!(sniff("t;acc", "\"0,1\";\"2\"\n"), d(b';', true));
+        // A header alone decides by itself; one name alone stays a comma file.
+        assert_eq!(sniff("t;acc;ang", ""), d(b';', false));
+        assert_eq!(sniff("acc", "1\n"), CsvDialect::default());
+        // A ragged first row: the header decides (the row then fails as ragged).
+        assert_eq!(sniff("t;acc;ang", "1;2\n"), d(b';', false));
+    }
+
+    /// A comma file written in every other dialect reads back bit for bit, whatever the size
+    /// of the reads (lines, quotes and cells straddle the refills), and a bad cell is shown as
+    /// it is in the file.
+    #[test]
+    fn every_dialect_reads_as_the_comma_file_it_was_made_from() {
+        let mut u = uniform_lcg(23);
+        let mut csv = String::from("time_s,acc,\"ang, deg\"\n");
+        for i in 0..3000 {
+            let (a, g) = ((u() - 0.5) * 20.0, i as f64 * 0.0123);
+            let t = i as f64 * 0.001;
+            match (u() * 10.0) as usize {
+                0 => csv += &format!("{t:.3}, {a:.5} ,{g:.6}\n"),
+                1 => csv += &format!("{t:.3},{a:.3e},{g:.6}\r\n"),
+                2 => csv += &format!("{t:.3},\"{a:.5}\",{g:.6}\n"),
+                3 => csv += &format!("{t:.3},{},{g:.6}\n", a.round()),
+                _ => csv += &format!("{t:.3},{a:.5},{g:.6}\n"),
+            }
+        }
+        let cfg = IngestConfig {
+            time: TimeBase::Column(ColumnSpec::Name("time_s".into())),
+            accel: ColumnSpec::Name("acc".into()),
+            angle: ColumnSpec::Name("ang, deg".into()),
+            ..IngestConfig::default()
+        };
+        let want = read(&csv, &cfg).unwrap();
+        assert_eq!(want.dialect, CsvDialect::default());
+        // Header and rows converted alike: the quoted name keeps its comma.
+        let convert = |delimiter: char, decimal_comma: bool| -> String {
+            let (head, rows) = csv.split_once('\n').unwrap();
+            let head = head.replace("acc,", &format!("acc{delimiter}"));
+            let head = head.replacen(',', &delimiter.to_string(), 1);
+            let rows: String = rows
+                .chars()
+                .map(|c| match c {
+                    ',' => delimiter,
+                    '.' if decimal_comma => ',',
+                    c => c,
+                })
+                .collect();
+            format!("{head}\n{rows}")
+        };
+        for (delimiter, decimal_comma) in [(';', true), (';', false), ('\t', false), ('\t', true)] {
+            let text = convert(delimiter, decimal_comma);
+            for step in [1, 3, 64, 4096, usize::MAX] {
+                let rdr = Dribble {
+                    data: text.as_bytes(),
+                    step,
+                };
+                let got = read_csv(rdr, Path::new("rec.csv"), &cfg).unwrap();
+                let tag = format!("{delimiter:?} {decimal_comma} step {step}");
+                assert_eq!(
+                    got.dialect,
+                    CsvDialect {
+                        delimiter: delimiter as u8,
+                        decimal_comma
+                    },
+                    "{tag}"
+                );
+                for (x, y) in [
+                    (&got.accel, &want.accel),
+                    (&got.angle_raw, &want.angle_raw),
+                    (&got.time_s, &want.time_s),
+                ] {
+                    assert!(
+                        x.len() == y.len()
+                            && x.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "{tag}"
+                    );
+                }
+            }
+        }
+        // A thousands separator is refused, and shown as written.
+        let bad = "t;acc;ang\n0,000;1,5;2\n0,001;1.234,5;3\n";
+        let cfg = IngestConfig {
+            time: TimeBase::Column(ColumnSpec::Index(0)),
+            accel: ColumnSpec::Index(1),
+            ..IngestConfig::default()
+        };
+        let e = read(bad, &cfg).unwrap_err();
+        assert!(
+            matches!(e, IngestError::BadNumber { line: 3, ref value, .. } if value == "1.234,5"),
+            "{e}"
+        );
+        // A row with a field too few is ragged, counted in the file's own fields.
+        let e = read("t;acc;ang\n0,0;1,5;2\n0,1;1,5\n", &cfg).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IngestError::Ragged {
+                    line: 3,
+                    expected: 3,
+                    found: 2,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // Points and commas mixed: refused where the sniff saw the commas …
+        let mixed = "t;acc;ang\n0;0;0\n0.1;1.5;2\n0,2;2,5;3\n";
+        let e = read(mixed, &cfg).unwrap_err();
+        assert!(matches!(e, IngestError::BadNumber { line: 3, .. }), "{e}");
+        // … while a comma beyond what it saw (here one row, read a byte at a time) is still
+        // a decimal comma.
+        let rdr = Dribble {
+            data: mixed.as_bytes(),
+            step: 1,
+        };
+        let r = read_csv(rdr, Path::new("rec.csv"), &cfg).unwrap();
+        assert_eq!(
+            r.dialect,
+            CsvDialect {
+                delimiter: b';',
+                decimal_comma: false
+            }
+        );
+        assert_eq!(r.accel, vec![0.0, 1.5, 2.5]);
     }
 
     #[test]

@@ -232,6 +232,23 @@ fn ragged_rows() {
 }
 
 #[test]
+fn thousands_separator_in_a_decimal_comma_file() {
+    let d = tempfile::tempdir().unwrap();
+    let mut rows: Vec<String> = good_rows(100)
+        .iter()
+        .map(|r| r.replace(',', ";").replace('.', ","))
+        .collect();
+    rows[5] = "0,001;1.234,5;1".into();
+    let p = d.path().join("comma.csv");
+    std::fs::write(&p, format!("t;a;g\n{}\n", rows.join("\n"))).unwrap();
+    let e = fails(&p, &COLUMNS);
+    assert!(
+        e.contains("comma.csv: line 7, column 'a': expected a finite number, found '1.234,5'"),
+        "{e}"
+    );
+}
+
+#[test]
 fn duplicate_or_decreasing_time() {
     let d = tempfile::tempdir().unwrap();
     let mut rows = good_rows(100);

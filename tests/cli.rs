@@ -237,6 +237,44 @@ fn standard_input_is_read_with_a_dash() {
     assert_eq!(v["fault"], "outer_race");
 }
 
+/// The paper's recording as a European logger writes it (semicolons, decimal commas) and as a
+/// tab-separated export: the same diagnosis as the comma file, field for field.
+#[test]
+fn semicolon_and_tab_files_get_the_diagnosis_of_the_comma_file() {
+    let text = std::fs::read_to_string(data("outer_race_paper.csv")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let report = |path: &std::path::Path| {
+        let mut args = vec!["diagnose", path.to_str().unwrap()];
+        args.extend_from_slice(&PAPER_COLUMNS);
+        args.extend_from_slice(&["--json", "-"]);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v.as_object_mut().unwrap().remove("file");
+        v
+    };
+    let want = report(&data("outer_race_paper.csv"));
+    assert_eq!(want["fault"], "outer_race");
+    for (name, converted) in [
+        ("semicolon.csv", text.replace(',', ";").replace('.', ",")),
+        ("tab.csv", text.replace(',', "\t")),
+    ] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, converted).unwrap();
+        assert_eq!(report(&p), want, "{name}");
+    }
+    // `--verbose` says how the file was read.
+    let p = dir.path().join("semicolon.csv");
+    let mut args = vec!["-v", "diagnose", p.to_str().unwrap()];
+    args.extend_from_slice(&PAPER_COLUMNS);
+    let o = run(&args);
+    assert!(
+        stderr(&o).contains("; read as semicolon-separated, decimal commas"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn exit_codes() {
     // Default: 0 whatever the verdict.

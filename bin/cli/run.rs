@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 
 use angle_diag::angle::AngleCalibration;
 use angle_diag::diagnose::{DiagnoseConfig, Diagnosis};
-use angle_diag::ingest::{CsvReader, IngestConfig, RawChunk};
+use angle_diag::ingest::{CsvDialect, CsvReader, IngestConfig, RawChunk};
 use angle_diag::stream::{StreamConfig, StreamDiagnoser};
 use angle_diag::IngestError;
 
@@ -35,6 +35,8 @@ pub struct Timings {
     pub bytes: u64,
     /// Reading, parsing and the pipeline, which overlap in the stream, seconds.
     pub total_s: f64,
+    /// The delimiter and decimal separator the file was read with.
+    pub dialect: CsvDialect,
 }
 
 /// Opens a file for reading, or standard input for `-`.
@@ -76,17 +78,25 @@ pub fn diagnose_file(
         progress::spinner(progress, format!("diagnosing {name}"))
     };
     let input: Box<dyn Read + Send> = Box::new(bar.wrap_read(open_input(path)?));
-    let d = stream_file(path, input, s);
+    let mut dialect = CsvDialect::default();
+    let d = stream_file(path, input, s, &mut dialect);
     bar.finish_and_clear();
     let timings = Timings {
         bytes,
         total_s: started.elapsed().as_secs_f64(),
+        dialect,
     };
     Ok((d?, timings))
 }
 
-fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Result<Diagnosis> {
+fn stream_file(
+    path: &Path,
+    input: Box<dyn Read + Send>,
+    s: &RunSettings,
+    dialect: &mut CsvDialect,
+) -> Result<Diagnosis> {
     let mut reader = CsvReader::new(input, path, &s.ingest)?;
+    *dialect = reader.dialect();
     let stream = StreamConfig::default();
     let (cfg, calibration) = (&s.config, &s.calibration);
     // The parser runs at most CHANNEL_CHUNKS chunks ahead, so memory stays bounded; the
