@@ -332,6 +332,12 @@ fn run_diagnose(a: &DiagnoseArgs, verbosity: Verbosity) -> Result<ExitCode> {
             },
             t.dialect.describe(),
         );
+        if let Some(units) = &t.units {
+            eprintln!(
+                "angle-diag: {name}: line 2 skipped as the units row: {}",
+                units.join(", ")
+            );
+        }
     }
 
     if let Some(p) = &a.png {

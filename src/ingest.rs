@@ -13,6 +13,9 @@
 //!   file's fast path is untouched; lines and fields keep their numbers). In such a file a
 //!   comma is a decimal separator; where the first rows showed decimal commas a `.` is refused
 //!   (in `1.234,5` it separates thousands, ambiguously), and a bad cell is shown as written.
+//! - A units row under the header (line 2: text in some cell and a number in none, as
+//!   loggers write `s,m/s²,°`) is skipped, and kept in [`RawRecording::units`]; line numbers
+//!   still count it. A row of `NaN` is data, and refused as such.
 //! - Lines end at `\n` (a `\r` before it is dropped with the cell's white space; a lone `\r`
 //!   is data). Rows are split on commas (a row with a double quote goes through the `csv`
 //!   crate's quoting rules; quoted fields must not contain line breaks), and cells are parsed
@@ -198,6 +201,8 @@ pub struct RawRecording {
     pub columns: [Option<String>; 3],
     /// The delimiter and decimal separator the file was read with (see [`CsvDialect`]).
     pub dialect: CsvDialect,
+    /// The units row under the header, if the file has one ([`CsvReader::units`]).
+    pub units: Option<Vec<String>>,
 }
 
 /// How a CSV separates its cells and writes its decimals, as sniffed from the header and the
@@ -390,6 +395,8 @@ struct Layout {
     /// column that is skipped without parsing.
     feeds: Vec<u8>,
     dialect: CsvDialect,
+    /// The units row under the header, if the file has one (see [`units_row`]).
+    units: Option<Vec<String>>,
 }
 
 /// A CSV read in chunks of rows, in memory that does not grow with the file: the header is
@@ -437,6 +444,7 @@ impl<R: Read> CsvReader<R> {
         let mut input = Input::new(reader);
         let mut record = csv::ByteRecord::new();
         let mut dialect = CsvDialect::default();
+        let mut units = None;
         let got = match input.fill().map_err(|e| read_error(path, 1, e))? {
             Some(end) => {
                 let a = input.start;
@@ -450,6 +458,15 @@ impl<R: Read> CsvReader<R> {
                 dialect = CsvDialect::sniff(header, rows);
                 if dialect.transcodes() {
                     input.transcode(dialect);
+                }
+                // A units row under the header, as loggers write one, is skipped.
+                if let Some(end) = rows_end {
+                    let a = input.start;
+                    let b = a + memchr::memchr(b'\n', &input.buf[a..end]).unwrap_or(end - a);
+                    units = units_row(&input.buf[a..b], dialect);
+                    if units.is_some() {
+                        input.start = b + 1;
+                    }
                 }
                 // The header may quote its names: the csv crate reads it, with the file's own
                 // delimiter (its names are not transcoded: a `.` or `,` in a name stays).
@@ -514,13 +531,14 @@ impl<R: Read> CsvReader<R> {
         }
         Ok(Self {
             input,
-            line: 1,
+            line: if units.is_some() { 2 } else { 1 },
             record,
             layout: Layout {
                 path: path.to_path_buf(),
                 header,
                 feeds,
                 dialect,
+                units,
             },
             accel_col,
             angle_col,
@@ -551,6 +569,13 @@ impl<R: Read> CsvReader<R> {
     /// The delimiter and decimal separator the file is read with.
     pub fn dialect(&self) -> CsvDialect {
         self.layout.dialect
+    }
+
+    /// The cells of the units row under the header (line 2), if the file has one: a line
+    /// with text in some cell and no number in any, as loggers write (`s,m/s²,°`). It is
+    /// skipped, and line numbers still count it.
+    pub fn units(&self) -> Option<&[String]> {
+        self.layout.units.as_deref()
     }
 
     /// Data rows read so far.
@@ -900,6 +925,43 @@ fn slow_row(
     Ok(Some(vals))
 }
 
+/// The cells of `line` (the first after the header, as read: transcoded for `dialect`) if it
+/// is a units row: some cell holds text, and none is empty of text or a number (`str::parse`
+/// accepts it, as it does `NaN` and `inf`, so a row of those is data, and refused as such).
+fn units_row(line: &[u8], dialect: CsvDialect) -> Option<Vec<String>> {
+    let mut rdr = line_reader(line, b',');
+    let mut record = csv::ByteRecord::new();
+    rdr.read_byte_record(&mut record).ok()?;
+    let mut text = false;
+    for cell in record.iter() {
+        let cell = cell.trim_ascii();
+        if cell.is_empty() {
+            continue;
+        }
+        if std::str::from_utf8(cell).is_ok_and(|t| t.parse::<f64>().is_ok()) {
+            return None;
+        }
+        text = true;
+    }
+    text.then(|| {
+        record
+            .iter()
+            .map(|cell| {
+                let shown: Vec<u8> = cell
+                    .trim_ascii()
+                    .iter()
+                    .map(|&c| match c {
+                        b'.' if dialect.decimal_comma => b',',
+                        POINT_IN_DECIMAL_COMMA => b'.',
+                        c => c,
+                    })
+                    .collect();
+                String::from_utf8_lossy(&shown).into_owned()
+            })
+            .collect()
+    })
+}
+
 /// The csv crate's reader of one line (header or quoted row), its record ending only at
 /// `\n` as every other line does: a lone `\r` is data, not the end of the row (a `\r` before
 /// the `\n` stays in the last cell, which trimming drops).
@@ -1159,6 +1221,7 @@ pub fn read_csv<R: Read>(
         sample_rate_hz,
         columns: rdr.columns(),
         dialect: rdr.dialect(),
+        units: rdr.units().map(<[String]>::to_vec),
     })
 }
 
@@ -1451,6 +1514,41 @@ mod tests {
             }
         );
         assert_eq!(r.accel, vec![0.0, 1.5, 2.5]);
+    }
+
+    #[test]
+    fn a_units_row_under_the_header_is_skipped_and_counted() {
+        let cfg = cfg_time();
+        let r = read("time_s,acc,ang\ns,m/s²,°\n0,1,2\n0.5,2,3\n", &cfg).unwrap();
+        assert_eq!(
+            r.units.as_deref(),
+            Some(&["s", "m/s²", "°"].map(String::from)[..])
+        );
+        assert_eq!((r.accel, r.angle_raw), (vec![1.0, 2.0], vec![2.0, 3.0]));
+        // Line numbers count it; a second text row is data, and refused.
+        let e = read("time_s,acc,ang\ns,m/s²,°\n0,1,2\nx,y,z\n", &cfg).unwrap_err();
+        assert!(matches!(e, IngestError::BadNumber { line: 4, .. }), "{e}");
+        // Empty unit cells are allowed; a row of NaN or one number is data.
+        let r = read("time_s,acc,ang\n\"[s]\",,deg\n0,1,2\n1,2,3\n", &cfg).unwrap();
+        assert_eq!(r.units.as_deref().map(<[String]>::len), Some(3));
+        for row in ["NaN,NaN,NaN", "s,1,°", ",,"] {
+            let csv = format!("time_s,acc,ang\n{row}\n0,1,2\n");
+            match read(&csv, &cfg) {
+                Ok(r) => panic!("{row}: read {:?} with units {:?}", r.accel, r.units),
+                Err(e) => assert!(
+                    matches!(e, IngestError::BadNumber { line: 2, .. }),
+                    "{row}: {e}"
+                ),
+            }
+        }
+        // In a decimal-comma file the units are shown as written.
+        let csv = "time_s;acc;ang\ns;m/s²;Grad.\n0,0;1,5;2\n0,5;2,5;3\n";
+        let r = read(csv, &cfg).unwrap();
+        assert_eq!(r.units.unwrap()[2], "Grad.");
+        assert_eq!(r.accel, vec![1.5, 2.5]);
+        // A header and a units row only: no data.
+        let e = read("time_s,acc,ang\ns,m/s²,°\n", &cfg).unwrap_err();
+        assert!(matches!(e, IngestError::NoData { .. }), "{e}");
     }
 
     #[test]

@@ -237,10 +237,11 @@ fn standard_input_is_read_with_a_dash() {
     assert_eq!(v["fault"], "outer_race");
 }
 
-/// The paper's recording as a European logger writes it (semicolons, decimal commas) and as a
-/// tab-separated export: the same diagnosis as the comma file, field for field.
+/// The paper's recording as a European logger writes it (semicolons, decimal commas), as a
+/// tab-separated export, and with a units row under the header: the same diagnosis as the
+/// comma file, field for field.
 #[test]
-fn semicolon_and_tab_files_get_the_diagnosis_of_the_comma_file() {
+fn logger_dialects_and_units_rows_get_the_diagnosis_of_the_comma_file() {
     let text = std::fs::read_to_string(data("outer_race_paper.csv")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let report = |path: &std::path::Path| {
@@ -255,9 +256,11 @@ fn semicolon_and_tab_files_get_the_diagnosis_of_the_comma_file() {
     };
     let want = report(&data("outer_race_paper.csv"));
     assert_eq!(want["fault"], "outer_race");
+    let with_units = text.replacen('\n', "\ns,m/s²,°\n", 1);
     for (name, converted) in [
         ("semicolon.csv", text.replace(',', ";").replace('.', ",")),
         ("tab.csv", text.replace(',', "\t")),
+        ("units.csv", with_units),
     ] {
         let p = dir.path().join(name);
         std::fs::write(&p, converted).unwrap();
@@ -270,6 +273,15 @@ fn semicolon_and_tab_files_get_the_diagnosis_of_the_comma_file() {
     let o = run(&args);
     assert!(
         stderr(&o).contains("; read as semicolon-separated, decimal commas"),
+        "{}",
+        stderr(&o)
+    );
+    let p = dir.path().join("units.csv");
+    let mut args = vec!["-v", "diagnose", p.to_str().unwrap()];
+    args.extend_from_slice(&PAPER_COLUMNS);
+    let o = run(&args);
+    assert!(
+        stderr(&o).contains("line 2 skipped as the units row: s, m/s², °"),
         "{}",
         stderr(&o)
     );

@@ -29,7 +29,7 @@ pub struct RunSettings {
 }
 
 /// What `--verbose` reports of a run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Timings {
     /// Bytes read (0 for standard input, whose size is unknown before).
     pub bytes: u64,
@@ -37,6 +37,8 @@ pub struct Timings {
     pub total_s: f64,
     /// The delimiter and decimal separator the file was read with.
     pub dialect: CsvDialect,
+    /// The units row under the header that was skipped, if any.
+    pub units: Option<Vec<String>>,
 }
 
 /// Opens a file for reading, or standard input for `-`.
@@ -78,13 +80,14 @@ pub fn diagnose_file(
         progress::spinner(progress, format!("diagnosing {name}"))
     };
     let input: Box<dyn Read + Send> = Box::new(bar.wrap_read(open_input(path)?));
-    let mut dialect = CsvDialect::default();
-    let d = stream_file(path, input, s, &mut dialect);
+    let mut format = (CsvDialect::default(), None);
+    let d = stream_file(path, input, s, &mut format);
     bar.finish_and_clear();
     let timings = Timings {
         bytes,
         total_s: started.elapsed().as_secs_f64(),
-        dialect,
+        dialect: format.0,
+        units: format.1,
     };
     Ok((d?, timings))
 }
@@ -93,10 +96,10 @@ fn stream_file(
     path: &Path,
     input: Box<dyn Read + Send>,
     s: &RunSettings,
-    dialect: &mut CsvDialect,
+    format: &mut (CsvDialect, Option<Vec<String>>),
 ) -> Result<Diagnosis> {
     let mut reader = CsvReader::new(input, path, &s.ingest)?;
-    *dialect = reader.dialect();
+    *format = (reader.dialect(), reader.units().map(<[String]>::to_vec));
     let stream = StreamConfig::default();
     let (cfg, calibration) = (&s.config, &s.calibration);
     // The parser runs at most CHANNEL_CHUNKS chunks ahead, so memory stays bounded; the

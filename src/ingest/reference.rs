@@ -5,7 +5,8 @@
 //!
 //! Independent of the reader: the whole input in memory, lines from `split(b'\n')`, every
 //! line (header and rows) split by the `csv` crate, each used cell checked as UTF-8, trimmed
-//! and parsed with `str::parse::<f64>`. It makes no time checks (they are not parsing); where
+//! and parsed with `str::parse::<f64>`; line 2 skipped when it is a units row (text in some
+//! cell, a number in none). It makes no time checks (they are not parsing); where
 //! the reader reports one, [`check`] only asks that the reference read that line.
 //!
 //! Where the two legitimately differ, [`check`] does not compare: a line longer than 16 MiB
@@ -132,8 +133,20 @@ pub fn reference(csv: &[u8], cfg: &IngestConfig) -> Reading {
         TimeBase::SampleRate(fs) if fs.is_finite() && *fs > 0.0 => None,
         _ => return Reading::Header,
     };
+    // A units row (line 2): text in some cell, and no cell that is a number.
+    let units = lines.get(1).and_then(|l| fields(l)).is_some_and(|cells| {
+        let cells: Vec<&[u8]> = cells
+            .iter()
+            .map(|c| c.trim_ascii())
+            .filter(|c| !c.is_empty())
+            .collect();
+        !cells.is_empty()
+            && cells
+                .iter()
+                .all(|c| std::str::from_utf8(c).map_or(true, |t| t.parse::<f64>().is_err()))
+    });
     let mut rows = Vec::new();
-    for (k, text) in lines.iter().enumerate().skip(1) {
+    for (k, text) in lines.iter().enumerate().skip(1 + usize::from(units)) {
         let line = k as u64 + 1;
         if text.trim_ascii().is_empty() {
             continue;
