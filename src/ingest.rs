@@ -908,26 +908,30 @@ fn slow_row(
         } else {
             text.split(|&c| c == b',').nth(col).unwrap_or(&[]).to_vec()
         };
-        let cell = if layout.dialect.decimal_comma {
-            // Shown as it is in the file.
-            cell.iter()
-                .map(|&c| match c {
-                    b'.' => b',',
-                    POINT_IN_DECIMAL_COMMA => b'.',
-                    c => c,
-                })
-                .collect()
-        } else {
-            cell
-        };
+        let cell = as_written(&cell, layout.dialect);
         return Err(bad_number(&layout.path, &layout.header, line, col, &cell));
     }
     Ok(Some(vals))
 }
 
-/// The cells of `line` (the first after the header, as read: transcoded for `dialect`) if it
-/// is a units row: some cell holds text, and none is empty of text or a number (`str::parse`
-/// accepts it, as it does `NaN` and `inf`, so a row of those is data, and refused as such).
+/// A transcoded cell of a decimal-comma file as the file has it (see [`Transcoder`]); any
+/// other file's cell as it is.
+fn as_written(cell: &[u8], dialect: CsvDialect) -> Vec<u8> {
+    if !dialect.decimal_comma {
+        return cell.to_vec();
+    }
+    cell.iter()
+        .map(|&c| match c {
+            b'.' => b',',
+            POINT_IN_DECIMAL_COMMA => b'.',
+            c => c,
+        })
+        .collect()
+}
+
+/// The cells of `line` (the first after the header, transcoded for `dialect`) if it is a
+/// units row: some cell holds text and no cell is a number (by `str::parse`, which accepts
+/// `NaN` and `inf`, so a row of those is data, and refused as such).
 fn units_row(line: &[u8], dialect: CsvDialect) -> Option<Vec<String>> {
     let mut rdr = line_reader(line, b',');
     let mut record = csv::ByteRecord::new();
@@ -947,16 +951,7 @@ fn units_row(line: &[u8], dialect: CsvDialect) -> Option<Vec<String>> {
         record
             .iter()
             .map(|cell| {
-                let shown: Vec<u8> = cell
-                    .trim_ascii()
-                    .iter()
-                    .map(|&c| match c {
-                        b'.' if dialect.decimal_comma => b',',
-                        POINT_IN_DECIMAL_COMMA => b'.',
-                        c => c,
-                    })
-                    .collect();
-                String::from_utf8_lossy(&shown).into_owned()
+                String::from_utf8_lossy(&as_written(cell.trim_ascii(), dialect)).into_owned()
             })
             .collect()
     })

@@ -267,24 +267,19 @@ fn logger_dialects_and_units_rows_get_the_diagnosis_of_the_comma_file() {
         assert_eq!(report(&p), want, "{name}");
     }
     // `--verbose` says how the file was read.
-    let p = dir.path().join("semicolon.csv");
-    let mut args = vec!["-v", "diagnose", p.to_str().unwrap()];
-    args.extend_from_slice(&PAPER_COLUMNS);
-    let o = run(&args);
-    assert!(
-        stderr(&o).contains("; read as semicolon-separated, decimal commas"),
-        "{}",
-        stderr(&o)
-    );
-    let p = dir.path().join("units.csv");
-    let mut args = vec!["-v", "diagnose", p.to_str().unwrap()];
-    args.extend_from_slice(&PAPER_COLUMNS);
-    let o = run(&args);
-    assert!(
-        stderr(&o).contains("line 2 skipped as the units row: s, m/s², °"),
-        "{}",
-        stderr(&o)
-    );
+    for (name, says) in [
+        (
+            "semicolon.csv",
+            "; read as semicolon-separated, decimal commas",
+        ),
+        ("units.csv", "line 2 skipped as the units row: s, m/s², °"),
+    ] {
+        let p = dir.path().join(name);
+        let mut args = vec!["-v", "diagnose", p.to_str().unwrap()];
+        args.extend_from_slice(&PAPER_COLUMNS);
+        let e = stderr(&run(&args));
+        assert!(e.contains(says), "{name}: {e}");
+    }
 }
 
 #[test]
