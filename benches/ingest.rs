@@ -6,7 +6,9 @@
 //! through the general one. Rows per second = bytes per second / the bytes per row printed
 //! before each group. For
 //! comparison, `csv_crate_byte_records` reads the two-column file with the `csv` crate's
-//! `ByteRecord` reader and `fast-float2`.
+//! `ByteRecord` reader and `fast-float2`, and `time_accel_angle_semicolon_decimal_comma` the
+//! three-column file written with `;` and decimal commas (the transcoding pass of
+//! `src/ingest.rs` on top of the general loop).
 //! Run with `cargo bench --bench ingest`.
 
 use std::hint::black_box;
@@ -111,6 +113,22 @@ fn ingest(c: &mut Criterion) {
             // For comparison: the csv crate's byte records with `fast_float2` on each cell,
             // the obvious alternative to the hand-written splitter.
             group.bench_function("csv_crate_byte_records", |b| b.iter(|| csv_crate(&data)));
+        } else {
+            // The same file as a European logger writes it (`;` and decimal commas): the
+            // transcoding pass on top of the general loop.
+            let semi: Vec<u8> = data
+                .iter()
+                .map(|&c| match c {
+                    b',' => b';',
+                    b'.' => b',',
+                    c => c,
+                })
+                .collect();
+            assert_eq!(parse_all(&semi, &cfg, &mut chunk), ROWS as u64);
+            group.throughput(Throughput::Bytes(semi.len() as u64));
+            group.bench_function("time_accel_angle_semicolon_decimal_comma", |b| {
+                b.iter(|| parse_all(&semi, &cfg, &mut chunk))
+            });
         }
     }
     group.finish();

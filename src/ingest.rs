@@ -301,14 +301,40 @@ impl CsvDialect {
 /// sniffed as decimal-comma every `.` becomes [`POINT_IN_DECIMAL_COMMA`].
 /// Hand-written: it is a byte map with one bit of state, run only on such files, so the comma
 /// file's fast path stays as it is.
+/// Bytes without a double quote (outside quotes throughout) go through a table.
 #[derive(Debug, Clone, Copy)]
 struct Transcoder {
     dialect: CsvDialect,
     quoted: bool,
+    /// The map outside quotes.
+    table: [u8; 256],
 }
 
 impl Transcoder {
+    fn new(dialect: CsvDialect) -> Self {
+        let mut table = [0u8; 256];
+        for (i, t) in table.iter_mut().enumerate() {
+            *t = i as u8;
+        }
+        table[usize::from(b',')] = b'.';
+        if dialect.decimal_comma {
+            table[usize::from(b'.')] = POINT_IN_DECIMAL_COMMA;
+        }
+        table[usize::from(dialect.delimiter)] = b',';
+        Self {
+            dialect,
+            quoted: false,
+            table,
+        }
+    }
+
     fn apply(&mut self, bytes: &mut [u8]) {
+        if !self.quoted && memchr::memchr(b'"', bytes).is_none() {
+            for c in bytes {
+                *c = self.table[usize::from(*c)];
+            }
+            return;
+        }
         let d = self.dialect.delimiter;
         let dc = self.dialect.decimal_comma;
         for c in bytes {
@@ -1131,10 +1157,7 @@ impl<R: Read> Input<R> {
     /// From here on, reads `dialect`: the bytes after `start` already read are rewritten now,
     /// the rest as they come in.
     fn transcode(&mut self, dialect: CsvDialect) {
-        let mut t = Transcoder {
-            dialect,
-            quoted: false,
-        };
+        let mut t = Transcoder::new(dialect);
         t.apply(&mut self.buf[self.start..self.end]);
         self.transcoder = Some(t);
     }
