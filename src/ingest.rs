@@ -254,9 +254,8 @@ impl CsvDialect {
             }
             n
         }
-        let first_row = memchr::memchr(b'\n', rows)
-            .map(|i| &rows[..i])
-            .or((!rows.is_empty()).then_some(rows))
+        let first_row = (!rows.is_empty())
+            .then(|| first_line(rows))
             .map(|r| r.strip_suffix(b"\r").unwrap_or(r));
         let order = [b';', b'\t', b','];
         let with_row = first_row.and_then(|row| {
@@ -473,10 +472,8 @@ impl<R: Read> CsvReader<R> {
         let mut units = None;
         let got = match input.fill().map_err(|e| read_error(path, 1, e))? {
             Some(end) => {
-                let a = input.start;
-                let b = a + memchr::memchr(b'\n', &input.buf[a..end]).unwrap_or(end - a);
-                let header_line = input.buf[a..b].to_vec();
-                input.start = b + 1;
+                let header_line = first_line(&input.buf[input.start..end]).to_vec();
+                input.start += header_line.len() + 1;
                 // The rows read with the header, for the dialect (read on for one at least).
                 let rows_end = input.fill().map_err(|e| read_error(path, 2, e))?;
                 let rows = rows_end.map_or(&[][..], |end| &input.buf[input.start..end]);
@@ -487,11 +484,11 @@ impl<R: Read> CsvReader<R> {
                 }
                 // A units row under the header, as loggers write one, is skipped.
                 if let Some(end) = rows_end {
-                    let a = input.start;
-                    let b = a + memchr::memchr(b'\n', &input.buf[a..end]).unwrap_or(end - a);
-                    units = units_row(&input.buf[a..b], dialect);
+                    let line = first_line(&input.buf[input.start..end]);
+                    let skip = line.len() + 1;
+                    units = units_row(line, dialect);
                     if units.is_some() {
-                        input.start = b + 1;
+                        input.start += skip;
                     }
                 }
                 // The header may quote its names: the csv crate reads it, with the file's own
@@ -981,6 +978,11 @@ fn units_row(line: &[u8], dialect: CsvDialect) -> Option<Vec<String>> {
             })
             .collect()
     })
+}
+
+/// The first line of `bytes`, without its line break (all of `bytes` if it has none).
+fn first_line(bytes: &[u8]) -> &[u8] {
+    memchr::memchr(b'\n', bytes).map_or(bytes, |i| &bytes[..i])
 }
 
 /// The csv crate's reader of one line (header or quoted row), its record ending only at

@@ -80,26 +80,24 @@ pub fn diagnose_file(
         progress::spinner(progress, format!("diagnosing {name}"))
     };
     let input: Box<dyn Read + Send> = Box::new(bar.wrap_read(open_input(path)?));
-    let mut format = (CsvDialect::default(), None);
-    let d = stream_file(path, input, s, &mut format);
+    let read = stream_file(path, input, s);
     bar.finish_and_clear();
+    let (d, dialect, units) = read?;
     let timings = Timings {
         bytes,
         total_s: started.elapsed().as_secs_f64(),
-        dialect: format.0,
-        units: format.1,
+        dialect,
+        units,
     };
-    Ok((d?, timings))
+    Ok((d, timings))
 }
 
-fn stream_file(
-    path: &Path,
-    input: Box<dyn Read + Send>,
-    s: &RunSettings,
-    format: &mut (CsvDialect, Option<Vec<String>>),
-) -> Result<Diagnosis> {
+/// The diagnosis, and how the file was read: its dialect and units row.
+type StreamRead = (Diagnosis, CsvDialect, Option<Vec<String>>);
+
+fn stream_file(path: &Path, input: Box<dyn Read + Send>, s: &RunSettings) -> Result<StreamRead> {
     let mut reader = CsvReader::new(input, path, &s.ingest)?;
-    *format = (reader.dialect(), reader.units().map(<[String]>::to_vec));
+    let (dialect, units) = (reader.dialect(), reader.units().map(<[String]>::to_vec));
     let stream = StreamConfig::default();
     let (cfg, calibration) = (&s.config, &s.calibration);
     // The parser runs at most CHANNEL_CHUNKS chunks ahead, so memory stays bounded; the
@@ -107,7 +105,7 @@ fn stream_file(
     // are allocated once rather than once per chunk (fresh pages cost faults and copies).
     let (tx, rx) = mpsc::sync_channel::<Result<(RawChunk, f64), IngestError>>(CHANNEL_CHUNKS);
     let (back_tx, back_rx) = mpsc::channel::<RawChunk>();
-    std::thread::scope(|scope| -> Result<Diagnosis> {
+    let d = std::thread::scope(|scope| -> Result<Diagnosis> {
         scope.spawn(move || loop {
             let mut chunk = back_rx.try_recv().unwrap_or_default();
             chunk.clear();
@@ -165,7 +163,8 @@ fn stream_file(
             }
         };
         d.finish().with_context(|| path.display().to_string())
-    })
+    })?;
+    Ok((d, dialect, units))
 }
 
 /// Calibrates a chunk's angles and pushes the chunk: (diagnoser, acceleration, raw angle).
