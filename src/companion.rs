@@ -86,7 +86,7 @@ use serde::Serialize;
 use crate::bearing::FaultKind;
 use crate::histogram::{AngleHistogram, BandStatistic};
 use crate::matching::Hypotheses;
-use crate::peaks::{normal_quantile, pass_peak_terms, pass_peak_thresholds_by_band, PeakAnalysis};
+use crate::peaks::{targeted_thresholds, PeakAnalysis};
 
 /// When to search for companions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -197,39 +197,17 @@ pub fn search(
     let rejected = rejected_clusters(&p.rejected_as_impulse);
     let chance_impulses = n as f64 * rejected as f64 / tested_bands.max(1) as f64;
     let take_rejected = chance_impulses <= cfg.max_chance_impulses;
-    let alpha = cfg.false_alarm_probability.clamp(1e-12, 0.5);
-    let p_band = alpha / n as f64;
-    let gaussian = normal_quantile(1.0 - p_band) + cfg.z_margin;
+    let thresholds = targeted_thresholds(h, p, n, cfg.false_alarm_probability, cfg.z_margin);
     let baseline_amplitude = |k: usize| match h.statistic {
         BandStatistic::PassPeak => p.baseline[k].max(0.0).sqrt(),
         _ => p.baseline[k],
-    };
-    // The pass-peak thresholds in the z units of the histogram's own test, whose scale
-    // is shared by every tested band (`peaks::pass_peak_thresholds`).
-    let pass_peak: Vec<f64> = if h.statistic == BandStatistic::PassPeak {
-        let tested: Vec<usize> = (0..h.len())
-            .filter(|&k| p.tested.get(k) == Some(&true))
-            .collect();
-        pass_peak_thresholds_by_band(
-            h.len(),
-            &tested,
-            |k| pass_peak_terms(h, k),
-            p.independent_per_term,
-            p_band,
-            f64::NAN,
-        )
-    } else {
-        Vec::new()
     };
     let mut out: Vec<Companion> = Vec::new();
     for (band, pred) in predicted.iter().enumerate() {
         let Some((fault, multiple)) = *pred else {
             continue;
         };
-        let thr = match pass_peak.get(band) {
-            Some(&z) => gaussian.max(z),
-            None => gaussian,
-        };
+        let thr = thresholds[band];
         let z = p.z[band];
         if (!take_rejected && p.rejected_as_impulse.get(band) == Some(&true))
             || z <= thr

@@ -610,6 +610,7 @@ pub(crate) fn conclude(
     let peak_cfg = &peak_cfg;
     let peaks = peaks::find_with_drift(&hist, peak_cfg, Some(&consistency));
     let peaks = peaks::require_consistency(&hist, peaks, &consistency, peak_cfg);
+    let peaks = peaks::find_edges(&hist, peaks, peak_cfg.direction_spread_deg, peak_cfg);
     let motion = summarise_motion(stats, &hist, &peaks);
     let ev = assess(cfg, &hist, &peaks, orders);
     let explanation = explain(

@@ -194,6 +194,9 @@
 //! A spall gives two hits close together, the entry and the exit (paper Fig. 17: bands 27 and
 //! 33). Peaks closer than [`PeakConfig::merge_deg`] are merged into one group. A group's centre
 //! is the midpoint of its outermost peaks (or its only peak), and its width is their spacing.
+//! The entry is often too weak for the test over the whole histogram: [`find_edges`] then
+//! looks for it beside a single-peak group, with a targeted test over the few bands a spall's
+//! width away.
 //!
 //! ```
 //! use angle_diag::peaks::normal_quantile;
@@ -299,6 +302,10 @@ pub struct PeakConfig {
     /// module docs). `f64::INFINITY` (the default) is the Gumbel limit; the diagnosis sets
     /// it from the chunk length and the band ([`independent_per_term`]).
     pub independent_per_term: f64,
+    /// Edge search ([`find_edges`]): family-wise false-alarm probability of the targeted test
+    /// for the other edge of a single-peak group, over all the bands searched. 0 turns the
+    /// search off. Default 0.01.
+    pub edge_alpha: f64,
 }
 
 impl Default for PeakConfig {
@@ -322,6 +329,7 @@ impl Default for PeakConfig {
             drift_alpha: 0.01,
             pass_consistency: ConsistencyConfig::default(),
             independent_per_term: f64::INFINITY,
+            edge_alpha: 0.01,
         }
     }
 }
@@ -1420,6 +1428,185 @@ pub fn require_consistency(
     analysis
 }
 
+/// The z threshold of every band for a targeted test of `n` bands at family-wise level
+/// `alpha`: `max(Φ⁻¹(1 − α/n) + z_margin, G_T(α/n))` with `G_T` the pass-peak law of the
+/// band's terms ([`pass_peak_thresholds`]), in the z units of the histogram-wide test, whose
+/// scale every tested band shares. The same law and margin as the histogram-wide test, at the
+/// level of the smaller family. Bands that were not tested get the Gaussian bound.
+pub(crate) fn targeted_thresholds(
+    h: &AngleHistogram,
+    p: &PeakAnalysis,
+    n: usize,
+    alpha: f64,
+    z_margin: f64,
+) -> Vec<f64> {
+    let p_band = alpha.clamp(1e-12, 0.5) / n.max(1) as f64;
+    let gaussian = normal_quantile(1.0 - p_band) + z_margin;
+    if h.statistic != BandStatistic::PassPeak {
+        return vec![gaussian; h.len()];
+    }
+    let tested: Vec<usize> = (0..h.len())
+        .filter(|&k| p.tested.get(k) == Some(&true))
+        .collect();
+    pass_peak_thresholds_by_band(
+        h.len(),
+        &tested,
+        |k| pass_peak_terms(h, k),
+        p.independent_per_term,
+        p_band,
+        gaussian,
+    )
+    .into_iter()
+    .map(|z| gaussian.max(z))
+    .collect()
+}
+
+/// The edge search: the other edge of every single-peak group, found by a targeted test.
+///
+/// A spall is struck twice, at its entry and at its exit, one fault width apart (paper
+/// Fig. 17), and the entry hit is often the weaker one: where the histogram-wide test finds
+/// only one of the two, the other lies within a spall's width of it. Testing only those bands
+/// is a far smaller family than the whole histogram, so the weaker edge can pass a test of
+/// the same family-wise false-alarm probability ([`PeakConfig::edge_alpha`]), as the
+/// companion search does for the next group ([`crate::companion`]).
+///
+/// The bands searched are the tested bands 3 to `reach_deg` degrees (rounded to bands) from
+/// the peak of each group that holds a single peak, on both sides; bands within two of
+/// another peak, and bands the peak stage rejected as possible impulses, are left out. With
+/// `n` the number of distinct bands searched, a band is the group's other edge when its z
+/// exceeds the targeted threshold at `edge_alpha / n` (the law and margin of the
+/// histogram-wide test, as in [`crate::companion`]), it is the largest within ± 2 bands, it
+/// rises [`PeakConfig::min_prominence`] of the largest band above its baseline, and it is
+/// the group's best such band. It joins the group as a peak, so the group's centre becomes
+/// the midpoint of the two edges and its width their spacing: the width that
+/// [`crate::matching`] compares across groups (one spall gives all its hits one width) and
+/// [`crate::severity`] turns into the spall's size. The new peak is
+/// [`Recurrence::Unchecked`] (or `Untestable` in a group that is): no recurrence check ran
+/// on it; the group keeps its own recurrence. [`crate::diagnose`] takes `reach_deg` from
+/// [`PeakConfig::direction_spread_deg`], the widest spall as shaft angle for the bearing.
+///
+/// Simulator dev case 2000085 (an inner-race spall on a one-way record of 1.8 turns) shows
+/// why: the exits of two hits one turn apart stand at z 36 and 21, their entries 6° away at
+/// z 10.4 and 10.8, under the histogram-wide threshold of 12.7 that 643 bands on a fast
+/// shaft require; with two single-peak groups the inner race comb's evidence was 1.55 nats,
+/// short of the 2 that groups seen once need, and with their widths it is 2.94.
+///
+/// Measured (2026-12-25) against the same build without it, as isolation / detection /
+/// false alarms / `unidentified` when not isolable: dev slice 1 (`--first 0`) 0.63 / 0.80 /
+/// 0.03 / 0.72 both (one right type gained, 1144, one `unidentified` ball fault typed
+/// wrongly, 1091, a record with 60 impulses on two passes); slice 2 (`--first 300`) 0.51 →
+/// 0.52, the rest unchanged; the simulator's dev set 0.48 / 0.71 → 0.50 / 0.72 (three right
+/// types gained, none lost); and slice 9 (`--first 2400`), chosen on nothing, 0.57 → 0.58
+/// (two right types gained, none lost).
+pub fn find_edges(
+    h: &AngleHistogram,
+    mut analysis: PeakAnalysis,
+    reach_deg: f64,
+    cfg: &PeakConfig,
+) -> PeakAnalysis {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    if cfg.edge_alpha <= 0.0 || !positive(h.bin_width_deg) || !positive(reach_deg) {
+        return analysis;
+    }
+    let n = h.len();
+    let reach = (reach_deg / h.bin_width_deg).round().min(n as f64) as usize;
+    if reach < EDGE_MIN_BANDS {
+        return analysis;
+    }
+    let near_peak = |j: usize, own: usize, peaks: &[Peak]| {
+        peaks
+            .iter()
+            .any(|q| q.band != own && q.band.abs_diff(j) <= 2)
+    };
+    let candidates_of = |k: usize, peaks: &[Peak]| -> Vec<usize> {
+        let lo = k.saturating_sub(reach);
+        let hi = (k + reach).min(n - 1);
+        (lo..=hi)
+            .filter(|&j| {
+                j.abs_diff(k) >= EDGE_MIN_BANDS
+                    && analysis.tested[j]
+                    && !analysis.rejected_as_impulse[j]
+                    && !near_peak(j, k, peaks)
+            })
+            .collect()
+    };
+    let mut searched = vec![false; n];
+    let singles: Vec<usize> = analysis
+        .groups
+        .iter()
+        .enumerate()
+        .filter(|(_, g)| g.peaks.len() == 1)
+        .map(|(i, _)| i)
+        .collect();
+    for &i in &singles {
+        for j in candidates_of(analysis.groups[i].peaks[0].band, &analysis.peaks) {
+            searched[j] = true;
+        }
+    }
+    let family = searched.iter().filter(|&&s| s).count();
+    if family == 0 {
+        return analysis;
+    }
+    let thresholds = targeted_thresholds(h, &analysis, family, cfg.edge_alpha, cfg.z_margin);
+    let baseline_amplitude = |k: usize| match h.statistic {
+        BandStatistic::PassPeak => analysis.baseline[k].max(0.0).sqrt(),
+        _ => analysis.baseline[k],
+    };
+    let mut found: Vec<(usize, Peak)> = Vec::new();
+    for &i in &singles {
+        let g = &analysis.groups[i];
+        let k = g.peaks[0].band;
+        let best = candidates_of(k, &analysis.peaks)
+            .into_iter()
+            .filter(|&j| {
+                let z = analysis.z[j];
+                z > thresholds[j]
+                    && h.normalised[j] - baseline_amplitude(j) >= cfg.min_prominence
+                    && (j.saturating_sub(2)..=(j + 2).min(n - 1))
+                        .all(|m| m == j || analysis.z[m] <= z)
+            })
+            .max_by(|&a, &b| analysis.z[a].total_cmp(&analysis.z[b]));
+        if let Some(j) = best {
+            let recurrence = if g.recurrence == Recurrence::Untestable {
+                Recurrence::Untestable
+            } else {
+                Recurrence::Unchecked
+            };
+            found.push((
+                i,
+                Peak {
+                    band: j,
+                    angle_deg: h.centre_deg(j),
+                    amplitude: h.normalised[j],
+                    z: analysis.z[j],
+                    recurrence,
+                },
+            ));
+        }
+    }
+    for (i, p) in found {
+        let g = &mut analysis.groups[i];
+        g.peaks.push(p);
+        g.peaks.sort_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+        let (first, last) = (g.peaks[0].angle_deg, g.peaks[g.peaks.len() - 1].angle_deg);
+        g.angle_deg = 0.5 * (first + last);
+        g.width_deg = last - first;
+        g.amplitude = g.amplitude.max(p.amplitude);
+        if let Some(band) = h.band_of(g.angle_deg) {
+            g.passes = h.passes[band];
+        }
+        analysis.peaks.push(p);
+    }
+    analysis
+        .peaks
+        .sort_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+    analysis
+}
+
+/// The edge search leaves out the group's own peak and its two neighbours on each side (one
+/// hit spread over adjacent bands; peaks closer than that are merged by the peak stage).
+const EDGE_MIN_BANDS: usize = 3;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1453,6 +1640,90 @@ mod tests {
         assert_eq!(c.passes, 12);
         assert!(c.passes_hit >= 11, "{c:?}");
         found.peaks.iter().map(|p| p.angle_deg).collect()
+    }
+
+    /// One pass over 0–300° of Rayleigh noise, 200 samples a degree, with bumps
+    /// `(angle, height)` a few samples wide.
+    fn one_pass(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
+        let mut next = crate::testutil::uniform_lcg(seed);
+        let n = 60_000;
+        let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
+        let amp: Vec<f64> = angle
+            .iter()
+            .map(|&a| {
+                let mut x = rayleigh(next());
+                for &(at, height) in bumps {
+                    if (a - at).abs() < 0.02 {
+                        x += height;
+                    }
+                }
+                x
+            })
+            .collect();
+        let dir = vec![Direction::Forward; n];
+        build(&angle, &amp, &dir, &[], &HistogramConfig::default()).unwrap()
+    }
+
+    #[test]
+    fn a_weak_other_edge_joins_its_group() {
+        // A spall's exit at 60.5° stands far above the noise; its entry 6° away is too weak for
+        // the test over all 300 bands, not for the test over the dozen bands beside the exit.
+        let cfg = PeakConfig::default();
+        let run = |entry: f64| {
+            let h = one_pass(&[(60.5, 12.0), (66.5, entry)], 7);
+            let p = find(&h, &cfg);
+            let with_edges = find_edges(&h, p.clone(), 10.0, &cfg);
+            (h, p, with_edges)
+        };
+        let height = (1..200)
+            .map(|i| i as f64 * 0.05)
+            .find(|&e| {
+                let (_, p, q) = run(e);
+                p.groups.len() == 1 && p.groups[0].peaks.len() == 1 && q.groups[0].peaks.len() == 2
+            })
+            .expect("some entry height is found by the edge search only");
+        let (h, p, q) = run(height);
+        let k = h.band_of(66.5).unwrap();
+        assert!(
+            p.z[k] < p.z_threshold_max,
+            "z {} threshold {}",
+            p.z[k],
+            p.z_threshold_max
+        );
+        let g = &q.groups[0];
+        assert_eq!((g.width_deg, g.angle_deg), (6.0, 63.5));
+        assert_eq!(g.peaks[1].recurrence, Recurrence::Untestable);
+        assert_eq!(q.peaks.len(), 2);
+        // The same entry further than the reach is not searched.
+        let h_far = one_pass(&[(60.5, 12.0), (74.5, height)], 7);
+        let none = find_edges(&h_far, find(&h_far, &cfg), 10.0, &cfg);
+        assert_eq!(none.groups[0].peaks.len(), 1);
+        // Turned off, nothing changes.
+        let off = PeakConfig {
+            edge_alpha: 0.0,
+            ..cfg
+        };
+        assert_eq!(find_edges(&h, p.clone(), 10.0, &off), p);
+    }
+
+    #[test]
+    fn noise_beside_a_lone_hit_rarely_passes_as_its_other_edge() {
+        // The edge test is made at α = 0.01 over the bands searched: beside a hit with no
+        // entry, noise must pass it on about one record in a hundred.
+        let cfg = PeakConfig::default();
+        let mut given = 0;
+        for seed in 0..100 {
+            let h = one_pass(&[(150.5, 12.0)], 1000 + seed);
+            let p = find(&h, &cfg);
+            assert_eq!(p.groups.len(), 1, "seed {seed}");
+            if find_edges(&h, p, 10.0, &cfg).groups[0].peaks.len() > 1 {
+                given += 1;
+            }
+        }
+        assert!(
+            given <= 4,
+            "{given} of 100 noise records gave the hit an edge"
+        );
     }
 
     fn has_impulse(peaks: &[f64]) -> bool {
