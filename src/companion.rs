@@ -72,13 +72,36 @@
 //! - slice 5 (unseen): a wrong type and an `unidentified` became right, a right type
 //!   `unidentified`, and three non-isolable cases went from a type to `unidentified`.
 //!
+//! # Groups that name no fault
+//! Two or more groups may name no fault either: on a one-way record every group is seen
+//! once, and two of them one inner race turn apart are short of the evidence such groups need
+//! (2 nats, [`crate::matching::MatchConfig::unchecked_min_evidence`]) while the hits between
+//! them, weaker away from the load zone, stayed below the histogram-wide threshold. With
+//! [`CompanionSearch::Unresolved`] (the default) the search then runs around every group the
+//! cross-pass count does not call inconsistent, as one family: the bands any of them predicts,
+//! none within the merge distance of a group, one threshold at α over all of them
+//! ([`search_around`]). The companions are kept only when matching with them names a fault with
+//! at least that same evidence of 2 nats: a search over many more bands finds more by chance,
+//! and a typed verdict must not rest on a chance band.
+//!
+//! Measured (2026-12-25, the build with the edge search of [`crate::peaks::find_edges`]) as
+//! isolation / detection / false alarms / `unidentified` when not isolable, against the lone
+//! group search only: dev slice 1 (`--first 0`) gained two right types (1052, 1174: one-way
+//! inner race faults), slice 2 (`--first 300`) 0.52 / 0.71 / 0.13 / 0.57 → 0.52 / 0.72 / 0.13 /
+//! 0.55 (1409, a one-way ball fault, `none` → `ball`; 1380, a non-isolable case with spurious
+//! impulses on two passes, `unidentified` → `inner race` on 2.7 nats), the simulator's dev set
+//! unchanged, and slice 9 (`--first 2400`, chosen on nothing) 0.58 / 0.78 → 0.59 / 0.79 (3630,
+//! a one-way inner race fault, `none` → `inner race`). Without the 2-nat floor, slices 1–2
+//! also typed a healthy record (1575, 1.6 nats) and a non-isolable one (1003, 1.1 nats), and
+//! one ball fault went from `unidentified` to `none`.
+//!
 //! Companions join the group as single-peak groups for matching. They are reported as such,
 //! with the fault and multiple that predicted them; they do not count as significant groups of
 //! the histogram.
 //!
 //! ```
 //! use angle_diag::companion::{CompanionConfig, CompanionSearch};
-//! assert_eq!(CompanionConfig::default().mode, CompanionSearch::LoneGroup);
+//! assert_eq!(CompanionConfig::default().mode, CompanionSearch::Unresolved);
 //! ```
 
 use serde::Serialize;
@@ -94,14 +117,17 @@ use crate::peaks::{targeted_thresholds, PeakAnalysis};
 pub enum CompanionSearch {
     /// Never.
     Off,
-    /// When exactly one significant group is found (the default).
+    /// When exactly one significant group is found.
     LoneGroup,
+    /// As `LoneGroup`, and also around every group when two or more name no fault (the
+    /// default; see the module docs, "Groups that name no fault").
+    Unresolved,
 }
 
 /// Companion search settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CompanionConfig {
-    /// When to search. Default [`CompanionSearch::LoneGroup`].
+    /// When to search. Default [`CompanionSearch::Unresolved`].
     pub mode: CompanionSearch,
     /// Family-wise false-alarm probability over the bands searched. Default 0.01.
     pub false_alarm_probability: f64,
@@ -120,7 +146,7 @@ pub struct CompanionConfig {
 impl Default for CompanionConfig {
     fn default() -> Self {
         Self {
-            mode: CompanionSearch::LoneGroup,
+            mode: CompanionSearch::Unresolved,
             false_alarm_probability: 0.01,
             z_margin: 0.5,
             min_rise: 0.02,
@@ -160,27 +186,55 @@ pub fn search(
     max_multiple: u32,
     cfg: &CompanionConfig,
 ) -> Vec<Companion> {
+    search_around(
+        h,
+        p,
+        hyp,
+        &[centre_deg],
+        exclude_deg,
+        base_tolerance_deg,
+        max_multiple,
+        cfg,
+    )
+}
+
+/// [`search`] around several groups at once: the bands any of them predicts, one family
+/// (one threshold over all the bands searched), none within `exclude_deg` of any group.
+#[allow(clippy::too_many_arguments)]
+pub fn search_around(
+    h: &AngleHistogram,
+    p: &PeakAnalysis,
+    hyp: &Hypotheses,
+    centres_deg: &[f64],
+    exclude_deg: f64,
+    base_tolerance_deg: f64,
+    max_multiple: u32,
+    cfg: &CompanionConfig,
+) -> Vec<Companion> {
     // Candidate bands and the (fault, multiple) that predicted each, first prediction kept.
     let mut predicted: Vec<Option<(FaultKind, i32)>> = vec![None; h.len()];
-    for f in &hyp.faults {
-        for k in 1..=max_multiple.max(1) as i32 {
-            for sign in [-1, 1] {
-                let w = f.window_of(k as u32);
-                let (a, b) = if sign > 0 {
-                    (centre_deg + w[0], centre_deg + w[1])
-                } else {
-                    (centre_deg - w[1], centre_deg - w[0])
-                };
-                let (lo, hi) = (a - base_tolerance_deg, b + base_tolerance_deg);
-                for (band, slot) in predicted.iter_mut().enumerate() {
-                    let c = h.centre_deg(band);
-                    if c >= lo
-                        && c <= hi
-                        && (c - centre_deg).abs() > exclude_deg
-                        && p.tested.get(band) == Some(&true)
-                        && slot.is_none()
-                    {
-                        *slot = Some((f.fault, sign * k));
+    let near_a_group = |c: f64| centres_deg.iter().any(|g| (c - g).abs() <= exclude_deg);
+    for &centre_deg in centres_deg {
+        for f in &hyp.faults {
+            for k in 1..=max_multiple.max(1) as i32 {
+                for sign in [-1, 1] {
+                    let w = f.window_of(k as u32);
+                    let (a, b) = if sign > 0 {
+                        (centre_deg + w[0], centre_deg + w[1])
+                    } else {
+                        (centre_deg - w[1], centre_deg - w[0])
+                    };
+                    let (lo, hi) = (a - base_tolerance_deg, b + base_tolerance_deg);
+                    for (band, slot) in predicted.iter_mut().enumerate() {
+                        let c = h.centre_deg(band);
+                        if c >= lo
+                            && c <= hi
+                            && !near_a_group(c)
+                            && p.tested.get(band) == Some(&true)
+                            && slot.is_none()
+                        {
+                            *slot = Some((f.fault, sign * k));
+                        }
                     }
                 }
             }
@@ -465,5 +519,43 @@ mod tests {
             }
         }
         assert!(with <= 2, "{with}");
+    }
+
+    #[test]
+    fn a_search_around_two_groups_tests_their_union_at_one_level() {
+        // Strong hits at 40.5° and 244.5° (two outer race angles apart) and a weaker one at
+        // 142.5° between them, one angle from each: too weak for the histogram-wide test, it
+        // is found by the search around both groups, at a threshold over the union of the
+        // bands they predict.
+        let cfg = CompanionConfig::default();
+        let run = |height: f64| {
+            let h = hist(&[(40.5, 8.0), (244.5, 8.0), (142.5, height)], 11);
+            let p = find(&h, &PeakConfig::default());
+            let both = search_around(&h, &p, &hyp(), &[40.5, 244.5], 14.0, 1.5, 4, &cfg);
+            (h, p, both)
+        };
+        let at = |h: &AngleHistogram, c: &[Companion]| {
+            let k = h.band_of(142.5).unwrap();
+            c.iter().find(|c| c.band == k).copied()
+        };
+        let height = (1..200)
+            .map(|i| i as f64 * 0.05)
+            .find(|&x| {
+                let (h, p, both) = run(x);
+                p.groups.len() == 2 && at(&h, &both).is_some()
+            })
+            .expect("some height is found by the search around both groups only");
+        let (h, p, both) = run(height);
+        let b = at(&h, &both).unwrap();
+        assert_eq!(b.fault, FaultKind::OuterRace);
+        assert!(b.z_threshold < p.z_threshold_max, "{b:?}");
+        // More bands searched, a higher bar: the union's threshold is above one group's.
+        let one = search(&h, &p, &hyp(), 40.5, 14.0, 1.5, 4, &cfg);
+        let o = at(&h, &one).expect("one group's search finds it too");
+        assert!(b.z_threshold > o.z_threshold, "{b:?} {o:?}");
+        // No band within the merge distance of either group is searched.
+        assert!(both
+            .iter()
+            .all(|c| (c.angle_deg - 40.5).abs() > 14.0 && (c.angle_deg - 244.5).abs() > 14.0));
     }
 }

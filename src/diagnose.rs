@@ -762,7 +762,7 @@ pub fn assess(
     let companions = match (cfg.companion.mode, peaks.groups.as_slice()) {
         // A lone group that too few of its passes showed (a coincidence of one-off impulses,
         // by the cross-pass count) gets no companions: they would type an impulse.
-        (CompanionSearch::LoneGroup, [g])
+        (CompanionSearch::LoneGroup | CompanionSearch::Unresolved, [g])
             if g.pass_consistency
                 .map_or(true, |c| c.verdict != BandVerdict::Inconsistent) =>
         {
@@ -799,7 +799,49 @@ pub fn assess(
         max_width_deg: merge,
         ..cfg.matching
     };
-    let matching = matching::match_hypotheses(&extents, &hyp, &covered, &match_cfg);
+    let mut matching = matching::match_hypotheses(&extents, &hyp, &covered, &match_cfg);
+    let mut companions = companions;
+    if cfg.companion.mode == CompanionSearch::Unresolved
+        && peaks.groups.len() >= 2
+        && matching.verdict.fault().is_none()
+    {
+        let centres: Vec<f64> = peaks
+            .groups
+            .iter()
+            .filter(|g| {
+                g.pass_consistency
+                    .map_or(true, |c| c.verdict != BandVerdict::Inconsistent)
+            })
+            .map(|g| g.angle_deg)
+            .collect();
+        let found = companion::search_around(
+            hist,
+            peaks,
+            &hyp,
+            &centres,
+            merge,
+            cfg.matching.base_tolerance_deg,
+            cfg.matching.max_multiple,
+            &cfg.companion,
+        );
+        if !found.is_empty() {
+            let mut with_found = extents.clone();
+            with_found.extend(found.iter().map(|c| {
+                GroupExtent::point(c.angle_deg)
+                    .with_recurrence(unseen)
+                    .as_companion()
+            }));
+            let rematched = matching::match_hypotheses(&with_found, &hyp, &covered, &match_cfg);
+            let strong = rematched
+                .verdict
+                .fault()
+                .is_some_and(|f| rematched.score_of(f) >= cfg.matching.unchecked_min_evidence);
+            if strong {
+                matching = rematched;
+                companions = found;
+            }
+        }
+    }
     let group_confidence = confidence::groups(hist, peaks, &cfg.confidence);
     // Companions count in the verdict's confidence by their margin over their own threshold.
     let mut with_companions = group_confidence.clone();
@@ -1113,6 +1155,67 @@ fn explain(
 mod tests {
     use super::*;
     use crate::synth::{generate, MotionProfile, SynthConfig};
+
+    #[test]
+    fn two_groups_seen_once_get_the_companions_that_type_them() {
+        // Dev case 3630: an inner-race spall on a one-way record of 1.8 turns. Two hits one
+        // turn apart (four inner race angles, 322°) stand out, each seen once, short of the
+        // 2 nats such groups need; a weaker hit one inner race angle from the first lies
+        // under the histogram-wide threshold. The search around both groups finds it.
+        let cfg = SynthConfig {
+            geometry: crate::BearingGeometry::from_mm_deg(8, 4.0, 34.0, 0.0).unwrap(),
+            fault: Some(crate::FaultKind::InnerRace),
+            fault_position_deg: 185.9001332510872,
+            fault_width_deg: 1.432699467436792,
+            faulty_ball: 0,
+            cage_start_deg: 78.37656097673022,
+            profile: MotionProfile::OneWay {
+                mean_rpm: -16.512799124443998,
+                variation: 0.24575646191272982,
+                modulation_period_s: 5.1066865096608725,
+                modulation: crate::synth::SpeedModulation::SmoothRandom,
+            },
+            duration_s: 6.345316073568709,
+            sample_rate_hz: 25600.0,
+            resonance_hz: 1853.9557557802975,
+            damping_ratio: 0.017616368827449137,
+            second_mode: Some(crate::synth::ResonanceMode {
+                frequency_hz: 440.2062855258919,
+                damping_ratio: 0.07736607547609614,
+                relative_gain: 0.5575216582847675,
+            }),
+            snr: 4.453942054261329,
+            slip: 0.022093477286121783,
+            slip_variation: 0.42571900717283573,
+            load_direction_deg: 215.56833389559134,
+            load_zone_extent: 0.47467555575594056,
+            load_floor: 0.03897608972913873,
+            entry_to_exit_ratio: 0.4706873806693304,
+            amplitude_jitter: 0.21219521973214123,
+            impact_speed_exponent: 0.3935548225672616,
+            hum_hz: 60.0,
+            hum_amplitude: 1.6454698518560418,
+            hum_harmonics: 4,
+            seed: 3630,
+            ..SynthConfig::default()
+        };
+        let rec = generate(&cfg).unwrap().recording;
+        let mut dc = DiagnoseConfig::new(cfg.geometry);
+        dc.band = BandChoice::Fixed {
+            lo_hz: 1600.0,
+            hi_hz: 2000.0,
+        };
+        let d = diagnose(&rec, &dc).unwrap();
+        assert_eq!(d.verdict, Verdict::InnerRace, "{}", d.explanation);
+        assert_eq!(d.peaks.groups.len(), 2);
+        assert_eq!(d.companions.len(), 1, "{:?}", d.companions);
+        assert!(d.matching.score_of(crate::FaultKind::InnerRace) >= 2.0);
+        // The lone-group search alone leaves the two groups unresolved.
+        dc.companion.mode = CompanionSearch::LoneGroup;
+        let d = diagnose(&rec, &dc).unwrap();
+        assert!(d.companions.is_empty());
+        assert_eq!(d.verdict, Verdict::None, "{}", d.explanation);
+    }
 
     #[test]
     fn a_lone_group_of_coinciding_impulses_gets_no_companions() {

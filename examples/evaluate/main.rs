@@ -187,6 +187,9 @@ fn settings(geometry: BearingGeometry, statistic: BandStatistic) -> DiagnoseConf
     if let Some(v) = env_f64("EXP_MIN_PROM") {
         cfg.peaks.min_prominence = v;
     }
+    if std::env::var_os("EXP_COMP_ALL").is_some() {
+        cfg.companion.mode = angle_diag::companion::CompanionSearch::Unresolved;
+    }
     if std::env::var_os("EXP_NO_TWO_OUT").is_some() {
         cfg.peaks.two_out_coincidences = f64::INFINITY;
     }
