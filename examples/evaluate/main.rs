@@ -84,8 +84,9 @@
 //! slip, spurious-impulse rate or hum to 0 (the other draws unchanged). `EXP_MIN_RISE=R`,
 //! `EXP_COMP_MARGIN=M` and `EXP_MIN_PROM=P` override the companion search's rise floor and z
 //! margin and the peak stage's prominence floor, `EXP_NO_HIT_SPECTRUM` turns the band
-//! search's hit-spectrum stage off, and `EXP_NO_TWO_OUT` the peak stage's two-passes-out rule
-//! for records of frequent one-off impulses; `EXP_DRIFT_ALPHA=A` and `EXP_DRIFT_BANDS=R` set
+//! search's hit-spectrum stage off, `EXP_COMP_LONE` limits the companion search to a lone
+//! group, `EXP_NO_EDGES` turns the peak stage's edge search off, and `EXP_NO_TWO_OUT` the peak
+//! stage's two-passes-out rule for records of frequent one-off impulses; `EXP_DRIFT_ALPHA=A` and `EXP_DRIFT_BANDS=R` set
 //! the peak stage's slip-drift level and window (`PeakConfig::drift_alpha`,
 //! `ConsistencyConfig::drift_bands`; α = 0 turns it off). With `--verbose` each group's cross-pass count carries its
 //! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined), and the summary
@@ -187,8 +188,11 @@ fn settings(geometry: BearingGeometry, statistic: BandStatistic) -> DiagnoseConf
     if let Some(v) = env_f64("EXP_MIN_PROM") {
         cfg.peaks.min_prominence = v;
     }
-    if std::env::var_os("EXP_COMP_ALL").is_some() {
-        cfg.companion.mode = angle_diag::companion::CompanionSearch::Unresolved;
+    if std::env::var_os("EXP_COMP_LONE").is_some() {
+        cfg.companion.mode = angle_diag::companion::CompanionSearch::LoneGroup;
+    }
+    if std::env::var_os("EXP_NO_EDGES").is_some() {
+        cfg.peaks.edge_alpha = 0.0;
     }
     if std::env::var_os("EXP_NO_TWO_OUT").is_some() {
         cfg.peaks.two_out_coincidences = f64::INFINITY;
