@@ -310,30 +310,12 @@ mod tests {
     use super::*;
     use crate::angle::Direction;
     use crate::bearing::BearingGeometry;
-    use crate::histogram::{build, HistogramConfig};
     use crate::matching::MatchConfig;
     use crate::peaks::{find, PeakConfig};
     use crate::testutil::rayleigh;
 
     fn hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
-        let mut next = crate::testutil::uniform_lcg(seed);
-        let n = 60_000;
-        let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
-        let amp: Vec<f64> = angle
-            .iter()
-            .map(|&a| {
-                // A Rayleigh envelope (the envelope of Gaussian noise).
-                let mut x = rayleigh(next());
-                for &(at, height) in bumps {
-                    if (a - at).abs() < 0.02 {
-                        x += height;
-                    }
-                }
-                x
-            })
-            .collect();
-        let dir = vec![Direction::Forward; n];
-        build(&angle, &amp, &dir, &[], &HistogramConfig::default()).unwrap()
+        crate::testutil::one_pass_hist(bumps, seed)
     }
 
     fn hyp() -> Hypotheses {

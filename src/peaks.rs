@@ -1159,21 +1159,7 @@ pub fn find_with_drift(
     let alpha = cfg.false_alarm_probability.clamp(1e-12, 0.5);
     let p_band = alpha / bands_tested.max(1) as f64;
     let gaussian = normal_quantile(1.0 - p_band) + cfg.z_margin;
-    let band_threshold: Vec<f64> = if h.statistic == BandStatistic::PassPeak {
-        pass_peak_thresholds_by_band(
-            n,
-            &tested,
-            |k| pass_peak_terms(h, k),
-            cfg.independent_per_term,
-            p_band,
-            gaussian,
-        )
-        .into_iter()
-        .map(|z| gaussian.max(z))
-        .collect()
-    } else {
-        vec![gaussian; n]
-    };
+    let band_threshold = band_thresholds(h, &tested, cfg.independent_per_term, p_band, gaussian);
     let z_threshold = tested
         .iter()
         .map(|&k| band_threshold[k])
@@ -1442,17 +1428,30 @@ pub(crate) fn targeted_thresholds(
 ) -> Vec<f64> {
     let p_band = alpha.clamp(1e-12, 0.5) / n.max(1) as f64;
     let gaussian = normal_quantile(1.0 - p_band) + z_margin;
-    if h.statistic != BandStatistic::PassPeak {
-        return vec![gaussian; h.len()];
-    }
     let tested: Vec<usize> = (0..h.len())
         .filter(|&k| p.tested.get(k) == Some(&true))
         .collect();
+    band_thresholds(h, &tested, p.independent_per_term, p_band, gaussian)
+}
+
+/// The threshold of every band at tail probability `p_band`: the larger of the Gaussian bound
+/// `gaussian` and, for the pass-peak statistic, the law of the band's terms over the `tested`
+/// bands ([`pass_peak_thresholds`]); `gaussian` for bands not tested and for other statistics.
+fn band_thresholds(
+    h: &AngleHistogram,
+    tested: &[usize],
+    independent_per_term: f64,
+    p_band: f64,
+    gaussian: f64,
+) -> Vec<f64> {
+    if h.statistic != BandStatistic::PassPeak {
+        return vec![gaussian; h.len()];
+    }
     pass_peak_thresholds_by_band(
         h.len(),
-        &tested,
+        tested,
         |k| pass_peak_terms(h, k),
-        p.independent_per_term,
+        independent_per_term,
         p_band,
         gaussian,
     )
@@ -1642,35 +1641,13 @@ mod tests {
         found.peaks.iter().map(|p| p.angle_deg).collect()
     }
 
-    /// One pass over 0–300° of Rayleigh noise, 200 samples a degree, with bumps
-    /// `(angle, height)` a few samples wide.
-    fn one_pass(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
-        let mut next = crate::testutil::uniform_lcg(seed);
-        let n = 60_000;
-        let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
-        let amp: Vec<f64> = angle
-            .iter()
-            .map(|&a| {
-                let mut x = rayleigh(next());
-                for &(at, height) in bumps {
-                    if (a - at).abs() < 0.02 {
-                        x += height;
-                    }
-                }
-                x
-            })
-            .collect();
-        let dir = vec![Direction::Forward; n];
-        build(&angle, &amp, &dir, &[], &HistogramConfig::default()).unwrap()
-    }
-
     #[test]
     fn a_weak_other_edge_joins_its_group() {
         // A spall's exit at 60.5° stands far above the noise; its entry 6° away is too weak for
         // the test over all 300 bands, not for the test over the dozen bands beside the exit.
         let cfg = PeakConfig::default();
         let run = |entry: f64| {
-            let h = one_pass(&[(60.5, 12.0), (66.5, entry)], 7);
+            let h = crate::testutil::one_pass_hist(&[(60.5, 12.0), (66.5, entry)], 7);
             let p = find(&h, &cfg);
             let with_edges = find_edges(&h, p.clone(), 10.0, &cfg);
             (h, p, with_edges)
@@ -1695,7 +1672,7 @@ mod tests {
         assert_eq!(g.peaks[1].recurrence, Recurrence::Untestable);
         assert_eq!(q.peaks.len(), 2);
         // The same entry further than the reach is not searched.
-        let h_far = one_pass(&[(60.5, 12.0), (74.5, height)], 7);
+        let h_far = crate::testutil::one_pass_hist(&[(60.5, 12.0), (74.5, height)], 7);
         let none = find_edges(&h_far, find(&h_far, &cfg), 10.0, &cfg);
         assert_eq!(none.groups[0].peaks.len(), 1);
         // Turned off, nothing changes.
@@ -1713,7 +1690,7 @@ mod tests {
         let cfg = PeakConfig::default();
         let mut given = 0;
         for seed in 0..100 {
-            let h = one_pass(&[(150.5, 12.0)], 1000 + seed);
+            let h = crate::testutil::one_pass_hist(&[(150.5, 12.0)], 1000 + seed);
             let p = find(&h, &cfg);
             assert_eq!(p.groups.len(), 1, "seed {seed}");
             if find_edges(&h, p, 10.0, &cfg).groups[0].peaks.len() > 1 {

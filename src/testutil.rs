@@ -19,6 +19,36 @@ pub(crate) fn rayleigh(u: f64) -> f64 {
     (-2.0 * (1.0 - u).ln()).sqrt()
 }
 
+/// The histogram (default settings) of one forward pass over 0–300°, 200 samples a degree, of
+/// a Rayleigh envelope (the envelope of unit Gaussian noise) plus bumps `(angle, height)` a
+/// few samples wide.
+pub(crate) fn one_pass_hist(bumps: &[(f64, f64)], seed: u64) -> crate::histogram::AngleHistogram {
+    let mut next = uniform_lcg(seed);
+    let n = 60_000;
+    let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
+    let amp: Vec<f64> = angle
+        .iter()
+        .map(|&a| {
+            let mut x = rayleigh(next());
+            for &(at, height) in bumps {
+                if (a - at).abs() < 0.02 {
+                    x += height;
+                }
+            }
+            x
+        })
+        .collect();
+    let dir = vec![crate::angle::Direction::Forward; n];
+    crate::histogram::build(
+        &angle,
+        &amp,
+        &dir,
+        &[],
+        &crate::histogram::HistogramConfig::default(),
+    )
+    .unwrap()
+}
+
 /// The pass of the samples `start..` to the end of `angle_deg` so far, in the direction of its
 /// first sample: what a fixture that builds passes one after the other appends.
 pub(crate) fn pass_to_end(
