@@ -1512,12 +1512,13 @@ pub fn find_edges(
     if reach < EDGE_MIN_BANDS {
         return analysis;
     }
-    let near_peak = |j: usize, own: usize, peaks: &[Peak]| {
-        peaks
+    let near_peak = |j: usize, own: usize| {
+        analysis
+            .peaks
             .iter()
             .any(|q| q.band != own && q.band.abs_diff(j) <= 2)
     };
-    let candidates_of = |k: usize, peaks: &[Peak]| -> Vec<usize> {
+    let candidates_of = |k: usize| -> Vec<usize> {
         let lo = k.saturating_sub(reach);
         let hi = (k + reach).min(n - 1);
         (lo..=hi)
@@ -1525,7 +1526,7 @@ pub fn find_edges(
                 j.abs_diff(k) >= EDGE_MIN_BANDS
                     && analysis.tested[j]
                     && !analysis.rejected_as_impulse[j]
-                    && !near_peak(j, k, peaks)
+                    && !near_peak(j, k)
             })
             .collect()
     };
@@ -1538,7 +1539,7 @@ pub fn find_edges(
         .map(|(i, _)| i)
         .collect();
     for &i in &singles {
-        for j in candidates_of(analysis.groups[i].peaks[0].band, &analysis.peaks) {
+        for j in candidates_of(analysis.groups[i].peaks[0].band) {
             searched[j] = true;
         }
     }
@@ -1555,7 +1556,7 @@ pub fn find_edges(
     for &i in &singles {
         let g = &analysis.groups[i];
         let k = g.peaks[0].band;
-        let best = candidates_of(k, &analysis.peaks)
+        let best = candidates_of(k)
             .into_iter()
             .filter(|&j| {
                 let z = analysis.z[j];
