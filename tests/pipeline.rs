@@ -1,6 +1,7 @@
 //! End-to-end diagnoses of synthetic noisy recordings through the library.
 
 use angle_diag::bearing::BearingGeometry;
+use angle_diag::companion::CompanionSearch;
 use angle_diag::diagnose::{diagnose, DiagnoseConfig};
 use angle_diag::matching::Verdict;
 use angle_diag::synth::{generate, MotionProfile, SpeedModulation, SynthConfig};
@@ -244,7 +245,9 @@ fn order_spectrum_names_each_fault_on_long_one_way_rotation() {
 /// Faint ball hits on a slow start-stop record (0–1.5 RPM with reversals, SNR 3): each hit
 /// group is seen on few passes and mostly below the significance threshold, so the groups
 /// alone cannot name the fault; the comb scan finds the hits one ball angle apart and does.
-/// The same record without the fault shows no significant comb.
+/// The same record without the fault shows no significant comb. (By default the companion
+/// search around the groups finds the fault first; it is limited to a lone group here so
+/// that the comb scan's path is the one tested.)
 #[test]
 fn the_comb_scan_names_a_fault_whose_groups_alone_cannot() {
     let case = |fault| SynthConfig {
@@ -261,15 +264,21 @@ fn the_comb_scan_names_a_fault_whose_groups_alone_cannot() {
         seed: 4,
         ..SynthConfig::default()
     };
-    let run = |cfg: &SynthConfig| {
+    let run_with = |cfg: &SynthConfig, companions: CompanionSearch| {
         let out = generate(cfg).expect("synth");
         let mut dc = DiagnoseConfig::new(cfg.geometry);
         dc.band = angle_diag::diagnose::BandChoice::Fixed {
             lo_hz: 3500.0,
             hi_hz: 4500.0,
         };
+        dc.companion.mode = companions;
         diagnose(&out.recording, &dc).expect("diagnose")
     };
+    let run = |cfg: &SynthConfig| run_with(cfg, CompanionSearch::LoneGroup);
+    // By default the groups and their companions name the fault.
+    let d = run_with(&case(Some(FaultKind::Ball)), CompanionSearch::Unresolved);
+    assert_eq!(d.matching.verdict, Verdict::Ball, "{}", d.explanation);
+    assert!(!d.companions.is_empty());
     let d = run(&case(Some(FaultKind::Ball)));
     assert_ne!(d.matching.verdict, Verdict::Ball, "{}", d.explanation);
     assert_eq!(
