@@ -160,7 +160,7 @@ impl Default for CompanionConfig {
 pub struct Companion {
     /// The fault whose window predicted it.
     pub fault: FaultKind,
-    /// Intervals from the lone group (negative: below it).
+    /// Intervals from the group that predicted it first (negative: below it).
     pub multiple: i32,
     /// Band index.
     pub band: usize,
