@@ -114,8 +114,8 @@ pub struct DiagnoseConfig {
     pub peaks: PeakConfig,
     /// Matching settings.
     pub matching: MatchConfig,
-    /// Targeted search for the companions of a lone group. Default:
-    /// [`CompanionConfig::default`] (on when exactly one group is found).
+    /// Targeted search for the companions of a lone group, or of groups that name no fault.
+    /// Default: [`CompanionConfig::default`] ([`CompanionSearch::Unresolved`]).
     pub companion: CompanionConfig,
     /// Confidence settings.
     pub confidence: ConfidenceConfig,
@@ -206,7 +206,8 @@ pub struct Diagnosis {
     pub peaks: PeakAnalysis,
     /// Matching and scores. Group indices past `peaks.groups` are the companions, in order.
     pub matching: MatchResult,
-    /// Bands found by the targeted search around a lone group ([`crate::companion`]).
+    /// Bands found by the targeted search around a lone group, or around groups that name no
+    /// fault ([`crate::companion`]).
     pub companions: Vec<Companion>,
     /// Confidence of every group, in the order of `peaks.groups`.
     pub group_confidence: Vec<GroupConfidence>,
@@ -723,7 +724,7 @@ pub struct Assessment {
     pub verdict: Verdict,
     /// Matching and scores.
     pub matching: MatchResult,
-    /// Companions of a lone group.
+    /// Companions of a lone group, or of groups that name no fault.
     pub companions: Vec<Companion>,
     /// Confidence of every group.
     pub group_confidence: Vec<GroupConfidence>,

@@ -221,8 +221,8 @@ pub struct JsonReport {
     pub matches: Vec<MatchJson>,
     /// The automatic band selection; null when the band was given.
     pub band_selection: Option<BandSelectionJson>,
-    /// Bands found by the targeted search around a lone group; in `matches` and combs their
-    /// indices follow the peak groups'.
+    /// Bands found by the targeted search around a lone group, or around groups that name no
+    /// fault; in `matches` and combs their indices follow the peak groups'.
     pub companions: Vec<crate::companion::Companion>,
     /// Spall size and hit locations.
     pub severity: Severity,
