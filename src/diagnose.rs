@@ -59,7 +59,7 @@ use crate::filter::{butterworth_bandpass, SosFilter};
 use crate::histogram::{self, AngleHistogram, HistogramConfig};
 use crate::matching::{self, GroupExtent, Hypotheses, MatchConfig, MatchResult, Verdict};
 use crate::order::{OrderAccumulator, OrderConfig, OrderEvidence};
-use crate::peaks::{self, PeakAnalysis, PeakConfig, Recurrence};
+use crate::peaks::{self, PeakAnalysis, PeakConfig, PeakGroup, Recurrence};
 use crate::recording::Recording;
 use crate::severity::{self, Severity};
 
@@ -760,13 +760,14 @@ pub fn assess(
     // widest entry–exit width.
     let merge = peak_config(cfg).merge_deg;
     let mut extents = extents;
-    let companions = match (cfg.companion.mode, peaks.groups.as_slice()) {
-        // A lone group that too few of its passes showed (a coincidence of one-off impulses,
-        // by the cross-pass count) gets no companions: they would type an impulse.
-        (CompanionSearch::LoneGroup | CompanionSearch::Unresolved, [g])
-            if g.pass_consistency
-                .map_or(true, |c| c.verdict != BandVerdict::Inconsistent) =>
-        {
+    // A group that too few of its passes showed (a coincidence of one-off impulses, by the
+    // cross-pass count) anchors no companion search: its companions would type an impulse.
+    let may_anchor = |g: &PeakGroup| {
+        g.pass_consistency
+            .map_or(true, |c| c.verdict != BandVerdict::Inconsistent)
+    };
+    let mut companions = match (cfg.companion.mode, peaks.groups.as_slice()) {
+        (CompanionSearch::LoneGroup | CompanionSearch::Unresolved, [g]) if may_anchor(g) => {
             companion::search(
                 hist,
                 peaks,
@@ -791,17 +792,17 @@ pub fn assess(
     } else {
         Recurrence::Unchecked
     };
-    extents.extend(companions.iter().map(|c| {
+    let companion_extent = |c: &Companion| {
         GroupExtent::point(c.angle_deg)
             .with_recurrence(unseen)
             .as_companion()
-    }));
+    };
+    extents.extend(companions.iter().map(companion_extent));
     let match_cfg = MatchConfig {
         max_width_deg: merge,
         ..cfg.matching
     };
     let mut matching = matching::match_hypotheses(&extents, &hyp, &covered, &match_cfg);
-    let mut companions = companions;
     if cfg.companion.mode == CompanionSearch::Unresolved
         && peaks.groups.len() >= 2
         && matching.verdict.fault().is_none()
@@ -809,10 +810,7 @@ pub fn assess(
         let centres: Vec<f64> = peaks
             .groups
             .iter()
-            .filter(|g| {
-                g.pass_consistency
-                    .map_or(true, |c| c.verdict != BandVerdict::Inconsistent)
-            })
+            .filter(|g| may_anchor(g))
             .map(|g| g.angle_deg)
             .collect();
         let found = companion::search_around(
@@ -827,11 +825,7 @@ pub fn assess(
         );
         if !found.is_empty() {
             let mut with_found = extents.clone();
-            with_found.extend(found.iter().map(|c| {
-                GroupExtent::point(c.angle_deg)
-                    .with_recurrence(unseen)
-                    .as_companion()
-            }));
+            with_found.extend(found.iter().map(companion_extent));
             let rematched = matching::match_hypotheses(&with_found, &hyp, &covered, &match_cfg);
             let strong = rematched
                 .verdict

@@ -1531,17 +1531,16 @@ pub fn find_edges(
             .collect()
     };
     let mut searched = vec![false; n];
-    let singles: Vec<usize> = analysis
+    // Every single-peak group with the bands searched beside it.
+    let singles: Vec<(usize, Vec<usize>)> = analysis
         .groups
         .iter()
         .enumerate()
         .filter(|(_, g)| g.peaks.len() == 1)
-        .map(|(i, _)| i)
+        .map(|(i, g)| (i, candidates_of(g.peaks[0].band)))
         .collect();
-    for &i in &singles {
-        for j in candidates_of(analysis.groups[i].peaks[0].band) {
-            searched[j] = true;
-        }
+    for j in singles.iter().flat_map(|(_, c)| c) {
+        searched[*j] = true;
     }
     let family = searched.iter().filter(|&&s| s).count();
     if family == 0 {
@@ -1553,10 +1552,9 @@ pub fn find_edges(
         _ => analysis.baseline[k],
     };
     let mut found: Vec<(usize, Peak)> = Vec::new();
-    for &i in &singles {
+    for (i, candidates) in singles {
         let g = &analysis.groups[i];
-        let k = g.peaks[0].band;
-        let best = candidates_of(k)
+        let best = candidates
             .into_iter()
             .filter(|&j| {
                 let z = analysis.z[j];
