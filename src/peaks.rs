@@ -85,13 +85,33 @@
 //! the paper recording's entry edge, 7° from its exit); ratio 0.35 gave the same within a
 //! case or two, and without the ratio the reach passed impulses (isolation 0.54).
 //!
+//! **Which side.** Entry comes before exit in time, and time runs with the angle on a
+//! forward pass and against it on a reverse one. So a spall whose edges lie at shaft angles
+//! `a < b` is struck hardest at `b` going forward and at `a` going back, and each
+//! direction's exit lies on its own side of the other's: the forward row is searched over
+//! the band ± 1 and the reach *above* it, the reverse row over the band ± 1 and the reach
+//! *below* it. A strong peak going forward is then vouched for only by the other direction's
+//! exit where the spall puts it, and an impulse by half as many noise bands and impulses as
+//! a reach on both sides gave (the applicability, whether both directions cover the band ±
+//! the reach, is unchanged). Measured (2026-12-25) against the reach on both sides,
+//! isolation / detection / false alarms / `unidentified` when not isolable: dev seeds
+//! 1000–1299 0.64 / 0.80 / 0.03 / 0.72 → 0.65 / 0.80 / 0.03 / 0.72, seeds 1300–1599 0.52 /
+//! 0.72 / 0.13 / 0.55 → 0.52 / 0.72 / 0.12 / 0.52, the simulator's dev set 0.50 / 0.72 /
+//! 0.12 / 0.65 → 0.50 / 0.71 / 0.10 / 0.63, and on a slice chosen on nothing (seeds
+//! 3700–3999, `--first 2700`) 0.61 / 0.77 / 0.26 / 0.61 both ways (seven verdicts that were
+//! wrong changed to other wrong ones). Over the four sets: two false alarms fewer (1332,
+//! 2000068), one more fault isolated, two fewer cases that cannot be isolated called
+//! `unidentified`; within noise. Kept because it is what the kinematics say, and a smaller
+//! window lets fewer one-off impulses vouch for each other.
+//!
 //! **One pass each way.** Where at most two passes cover a peak's band (a stroke end, a
 //! slew made once each way), each direction's band value is one pass's chunk maximum, a
-//! heavy-tailed noise variable, and the reach spans about 20 such bands (9° either side and
-//! ± 1 on the paper's bearing); their maximum passes z = 2 most of the time, so noise vouches
-//! for a one-off impulse about half the time (10 of 20 seeds of the fixture of
-//! `noise_within_the_reach_of_one_pass_vouches_less_for_an_impulse`). There the floor is
-//! [`PeakConfig::direction_single_pass_z`] (3.5; 6 of 20): the other direction's hit is an
+//! heavy-tailed noise variable, and the reach spans about a dozen such bands (± 1 and 9° on
+//! its side on the paper's bearing; about 20 when it spanned both sides); their maximum
+//! often passes z = 2, so noise vouches for a one-off impulse on 7 of 20 seeds of the fixture
+//! of `noise_within_the_reach_of_one_pass_vouches_less_for_an_impulse` (10 of 20 with the
+//! reach on both sides). There the floor is [`PeakConfig::direction_single_pass_z`] (3.5; 3
+//! of 20, 6 of 20 on both sides): the other direction's hit is an
 //! exit, as strong as this direction's, so a fault's peak loses little. Bands of three or
 //! more passes keep the floor of 2: their direction values average several passes, and a
 //! floor of 3.5 there dropped real hits seen on half the passes. Measured (isolation /
@@ -235,8 +255,8 @@ pub struct PeakConfig {
     /// Cross-direction consistency where at most two passes (one each way) cover the peak's
     /// band: the floor that replaces `direction_consistency_z` there. Each direction's band
     /// is then one pass's chunk maximum, whose noise tail is heavy, and the reach of
-    /// `direction_spread_deg` spans many such bands (21 on the paper's bearing): their noise
-    /// maximum passes z = 2 most of the time and so vouches for a one-off impulse (see the
+    /// `direction_spread_deg` spans many such bands (12 on the paper's bearing): their noise
+    /// maximum often passes z = 2 and so vouches for a one-off impulse (see the
     /// module docs, "One pass each way"). Default 3.5.
     pub direction_single_pass_z: f64,
     /// Cross-direction consistency, relative part: each direction must also reach this
@@ -1063,11 +1083,14 @@ fn recurs_without_strongest_pass(
     any
 }
 
-/// Whether both directions reach `z_min` over the bands `first_band ..= last_band` (± 1);
-/// `None` when one direction does not cover them (no test).
+/// Whether both directions reach `z_min` near `band`, each on its own side: the forward row
+/// over `band − 1 ..= band + 1 + spread`, the reverse row over `band − 1 − spread ..= band +
+/// 1` (a spall's exit, its stronger hit, lies at its upper edge going forward and at its
+/// lower edge going back; see the module docs). `None` when one direction covers none of
+/// `band ± (1 + spread)` (no test).
 fn consistent_across_directions(
-    first_band: usize,
-    last_band: usize,
+    band: usize,
+    spread: usize,
     rows: &[Vec<Option<f64>>; 2],
     z_min: f64,
 ) -> Option<bool> {
@@ -1075,22 +1098,20 @@ fn consistent_across_directions(
     if n == 0 {
         return None;
     }
-    let lo = first_band.saturating_sub(1);
-    let hi = (last_band + 1).min(n.saturating_sub(1));
-    let best: Vec<Option<f64>> = rows
-        .iter()
-        .map(|r| {
-            r[lo..=hi]
-                .iter()
-                .flatten()
-                .cloned()
-                .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
-        })
-        .collect();
-    match (best[0], best[1]) {
-        (Some(a), Some(b)) => Some(a >= z_min && b >= z_min),
-        _ => None,
+    let best = |r: &[Option<f64>], lo: usize, hi: usize| {
+        r[lo..=hi.min(n - 1)]
+            .iter()
+            .flatten()
+            .cloned()
+            .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
+    };
+    let (lo, hi) = (band.saturating_sub(1 + spread), band + 1 + spread);
+    if best(&rows[0], lo, hi).is_none() || best(&rows[1], lo, hi).is_none() {
+        return None;
     }
+    let forward = best(&rows[0], band.saturating_sub(1), hi);
+    let reverse = best(&rows[1], lo, band + 1);
+    Some(forward.is_some_and(|a| a >= z_min) && reverse.is_some_and(|b| b >= z_min))
 }
 
 /// Finds significant peaks and groups them.
@@ -1199,7 +1220,7 @@ pub fn find_with_drift(
     // Whether the record can test recurrence: over at least half of its tested bands, one of
     // the checks applies.
     let applies = |k: usize| {
-        consistent_across_directions(k, k, &rows, cfg.direction_consistency_z).is_some()
+        consistent_across_directions(k, 0, &rows, cfg.direction_consistency_z).is_some()
             || recurs_without_strongest_pass(k, &trimmed, &[], cfg.strongest_pass_out_z).is_some()
     };
     let testable = tested.iter().filter(|&&k| applies(k)).count();
@@ -1247,8 +1268,8 @@ pub fn find_with_drift(
         }
         let directions = if check_directions {
             consistent_across_directions(
-                k.saturating_sub(spread),
-                k + spread,
+                k,
+                spread,
                 &rows,
                 if h.passes[k] <= 2 {
                     cfg.direction_single_pass_z
@@ -2201,9 +2222,9 @@ mod tests {
     }
 
     /// With one pass each way the other direction is searched over the peak's band ± 1 and a
-    /// spall's width more (9° here, the paper's bearing): 21 bands of one term each, whose
-    /// noise maximum passes a floor of z = 2 most of the time and so vouches for a one-off
-    /// impulse (kept on 10 of 20 seeds). The single-pass floor of 3.5 keeps it on 6; the
+    /// spall's width more on its side (9° here, the paper's bearing): 12 bands of one term
+    /// each, whose noise maximum often passes a floor of z = 2 and so vouches for a one-off
+    /// impulse (kept on 7 of 20 seeds). The single-pass floor of 3.5 keeps it on 3; the
     /// spall, whose exit is struck each way, stays on every seed.
     #[test]
     fn noise_within_the_reach_of_one_pass_vouches_less_for_an_impulse() {
@@ -2228,10 +2249,54 @@ mod tests {
             kept_now += usize::from(group_near(&now, 130.5));
         }
         assert!(
-            kept_before >= 8,
+            kept_before >= 5,
             "the floor of 2 kept the impulse on {kept_before} of 20"
         );
-        assert!(kept_now <= 7, "kept the impulse on {kept_now} of 20");
+        assert!(kept_now <= 4, "kept the impulse on {kept_now} of 20");
+    }
+
+    /// Each direction is searched on its own side: a spall's exit lies above the other
+    /// direction's exit going forward and below it going back. One pass each way, the spall
+    /// of [`one_pass_each_way_hist`], and two pairs of strong one-off impulses 5° apart, within the
+    /// reach (9°): going forward at 130.5° and back at 135.5° (each on the wrong side of the
+    /// other, as no spall strikes), and going forward at 160.5° and back at 155.5° (where a
+    /// spall from 155.5° to 160.5° would strike). The first pair is dropped on every seed; the
+    /// second, which the kinematics cannot tell from a spall, and the spall are kept.
+    #[test]
+    fn the_other_direction_vouches_only_from_the_side_where_its_exit_lies() {
+        use Direction::{Forward, Reverse};
+        let cfg = PeakConfig {
+            direction_spread_deg: 9.0,
+            ..PeakConfig::default()
+        };
+        for seed in 1..=10 {
+            let h = built_passes_hist(&[Forward, Reverse], rayleigh, seed, |_, d, a| {
+                let at = |deg: f64| (a - deg).abs() < 0.02;
+                let hits: &[f64] = if d == Forward {
+                    &[57.5, 130.5, 160.5]
+                } else {
+                    &[50.5, 135.5, 155.5]
+                };
+                if at(hits[0]) {
+                    7.0
+                } else if hits[1..].iter().any(|&deg| at(deg)) {
+                    // Strong enough that the noise the other way cannot vouch for them
+                    // (a quarter of their z is well above the single-pass floor).
+                    10.0
+                } else {
+                    0.0
+                }
+            });
+            let a = find(&h, &cfg);
+            let near = |lo: f64, hi: f64| {
+                a.groups
+                    .iter()
+                    .any(|g| g.angle_deg > lo && g.angle_deg < hi)
+            };
+            assert!(near(49.5, 58.5), "seed {seed}: {:?}", a.groups);
+            assert!(!near(128.5, 137.5), "seed {seed}: {:?}", a.groups);
+            assert!(near(154.5, 161.5), "seed {seed}: {:?}", a.groups);
+        }
     }
 
     /// The strongest-passes-out check needs a band of the window to reach both the z floor
@@ -2369,7 +2434,7 @@ mod tests {
     /// Oscillating passes over 0–200° with a spall from 50.5° to 53.5° whose exits only
     /// (`exit` high) clear the noise: at 53.5° going forward, at 50.5° going back; plus a
     /// one-off impulse of `spike` at 120.5° during the first pass, and a small bump of `bump`
-    /// at 122.5° on the reverse passes.
+    /// at 118.5° on the reverse passes (below the impulse, where a reverse exit would lie).
     fn spall_edges_hist(exit: f64, spike: f64, bump: f64, seed: u64) -> AngleHistogram {
         use Direction::{Forward, Reverse};
         built_passes_hist(
@@ -2385,7 +2450,7 @@ mod tests {
                 if p == 0 && (a - 120.5).abs() < 0.02 {
                     x += spike;
                 }
-                if d == Reverse && (a - 122.5).abs() < 0.02 {
+                if d == Reverse && (a - 118.5).abs() < 0.02 {
                     x += bump;
                 }
                 x
