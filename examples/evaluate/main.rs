@@ -89,9 +89,11 @@
 //! stage's two-passes-out rule for records of frequent one-off impulses; `EXP_DRIFT_ALPHA=A` and `EXP_DRIFT_BANDS=R` set
 //! the peak stage's slip-drift level and window (`PeakConfig::drift_alpha`,
 //! `ConsistencyConfig::drift_bands`; α = 0 turns it off). With `--verbose` each group's cross-pass count carries its
-//! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined), and the summary
-//! ends with how the verdicts of the cases that cannot be isolated split (the simulated fault
-//! is known, so a typed verdict can be checked).
+//! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined). Below the table
+//! the summary gives the 95 % Wilson intervals of the four rates over the whole set (a few
+//! hundred cases leave each rate uncertain by ± 0.05–0.15: 6 false alarms in 41 healthy
+//! records is 0.07–0.29), and it ends with how the verdicts of the cases that cannot be
+//! isolated split (the simulated fault is known, so a typed verdict can be checked).
 
 mod sim;
 
@@ -865,6 +867,21 @@ fn run_case(
     }
 }
 
+/// The 95 % Wilson score interval of a proportion of `k` in `n` (E. B. Wilson, "Probable
+/// inference, the law of succession, and statistical inference", JASA 22 (1927) 209–212):
+/// `(p + z²/2n ± z √(p(1 − p)/n + z²/4n²)) / (1 + z²/n)` with z = 1.96; `None` for n = 0.
+fn wilson_95(k: usize, n: usize) -> Option<(f64, f64)> {
+    if n == 0 {
+        return None;
+    }
+    let (n, z) = (n as f64, 1.959_964);
+    let p = k as f64 / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    Some(((centre - half).max(0.0), (centre + half).min(1.0)))
+}
+
 #[derive(Default, Clone, Copy)]
 struct Tally {
     ident: usize,
@@ -917,6 +934,21 @@ impl Tally {
             // Its verdict is always an error, counted above.
             Truth::Unknown => {}
         }
+    }
+    /// The 95 % Wilson score intervals of the four rates over the whole set: how far the
+    /// figures of a few hundred cases can be trusted.
+    fn intervals(&self) -> String {
+        let i = |a: usize, b: usize| match wilson_95(a, b) {
+            Some((lo, hi)) => format!("{lo:.2}–{hi:.2}"),
+            None => "–".to_string(),
+        };
+        format!(
+            "95 % intervals (Wilson): isolation {}, detection {}, false alarms {}, unidentified when not isolable {}",
+            i(self.isolated, self.ident),
+            i(self.detected, self.faulty),
+            i(self.false_alarm, self.healthy),
+            i(self.said_unidentified, self.not_isolable)
+        )
     }
     fn row(&self, name: &str) -> String {
         let r = |a: usize, b: usize| {
@@ -1269,6 +1301,8 @@ fn main() {
     for (k, t) in &by_snr {
         println!("{}", t.row(&format!("SNR {k}")));
     }
+    println!();
+    println!("{}", all.intervals());
     println!();
     println!("| truth \\ verdict | outer race | inner race | ball | unidentified | none | error |");
     println!("|---|---|---|---|---|---|---|");
