@@ -92,7 +92,7 @@
 //! consistency verdict (`c` consistent, `i` inconsistent, `u` undetermined). Below the table
 //! the summary gives the 95 % Wilson intervals of the four rates over the whole set (a few
 //! hundred cases leave each rate uncertain by ± 0.05–0.15: 6 false alarms in 41 healthy
-//! records is 0.07–0.29), and it ends with how the verdicts of the cases that cannot be
+//! records is 0.07–0.28), and it ends with how the verdicts of the cases that cannot be
 //! isolated split (the simulated fault is known, so a typed verdict can be checked).
 
 mod sim;
