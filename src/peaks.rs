@@ -1829,25 +1829,9 @@ mod tests {
         }
     }
 
+    /// 200 samples per degree over 0..300°, uniform noise in [0, 1), plus bumps 1° wide.
     fn noisy_hist(bumps: &[(f64, f64)], seed: u64) -> AngleHistogram {
-        // 200 samples per degree over 0..300°, uniform noise in [0, 1), plus bumps.
-        let mut next = crate::testutil::uniform_lcg(seed);
-        let n = 60_000;
-        let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
-        let amp: Vec<f64> = angle
-            .iter()
-            .map(|&a| {
-                let mut x = next();
-                for &(at, height) in bumps {
-                    if (a - at).abs() < 0.5 {
-                        x += height;
-                    }
-                }
-                x
-            })
-            .collect();
-        let dir = vec![Direction::Forward; n];
-        build(&angle, &amp, &dir, &[], &HistogramConfig::default()).unwrap()
+        crate::testutil::one_pass_hist_with(|u| u, 0.5, bumps, seed)
     }
 
     #[test]

@@ -23,15 +23,26 @@ pub(crate) fn rayleigh(u: f64) -> f64 {
 /// a Rayleigh envelope (the envelope of unit Gaussian noise) plus bumps `(angle, height)` a
 /// few samples wide.
 pub(crate) fn one_pass_hist(bumps: &[(f64, f64)], seed: u64) -> crate::histogram::AngleHistogram {
+    one_pass_hist_with(rayleigh, 0.02, bumps, seed)
+}
+
+/// [`one_pass_hist`] with its noise (`noise` of a uniform draw in [0, 1)) and the half-width
+/// of its bumps, degrees, given.
+pub(crate) fn one_pass_hist_with(
+    noise: fn(f64) -> f64,
+    bump_half_width_deg: f64,
+    bumps: &[(f64, f64)],
+    seed: u64,
+) -> crate::histogram::AngleHistogram {
     let mut next = uniform_lcg(seed);
     let n = 60_000;
     let angle: Vec<f64> = (0..n).map(|i| i as f64 * 300.0 / n as f64).collect();
     let amp: Vec<f64> = angle
         .iter()
         .map(|&a| {
-            let mut x = rayleigh(next());
+            let mut x = noise(next());
             for &(at, height) in bumps {
-                if (a - at).abs() < 0.02 {
+                if (a - at).abs() < bump_half_width_deg {
                     x += height;
                 }
             }
