@@ -1454,6 +1454,7 @@ mod tests {
             groups: vec![],
             rejected_as_impulse: vec![],
             independent_per_term: f64::INFINITY,
+            baseline_bands: 10,
         };
         assert!((evidence(&p) - 0.75).abs() < 1e-12);
         let g = |z: f64| crate::peaks::PeakGroup {

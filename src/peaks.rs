@@ -14,8 +14,9 @@
 //! The threshold allows for the number of bands tested (a Bonferroni correction): with `n`
 //! bands and a family-wise false-alarm probability α, `z_thr = Φ⁻¹(1 − α / n) + margin`, with
 //! Φ the standard normal distribution. α defaults to 0.01. The margin (default 0.5) allows
-//! for what the Gaussian bound leaves out: the robust scale is itself estimated from a few
-//! hundred bands, and band statistics of impulsive signals have heavier tails than a normal.
+//! for what the Gaussian bound leaves out: band statistics of impulsive signals have heavier
+//! tails than a normal. The error of the estimated scale is allowed for explicitly (below,
+//! "The noise floor is itself estimated").
 //!
 //! The Gaussian bound is right for band means over many samples. The pass-peak statistic is
 //! different: each term is the maximum of many noise samples, an extreme-value variable whose
@@ -57,6 +58,43 @@
 //! baseline, in units of the largest band. On a nearly noise-free recording (a simulation)
 //! the robust scale is almost zero and every ripple would be "significant"; no engineer would
 //! act on a group a few percent above the floor.
+//!
+//! ## The noise floor is itself estimated
+//! The thresholds above are quantiles in the *population's* median/MAD units, but a z-score
+//! is formed with the median and MAD of the bands at hand. On a short stroke those are few (a
+//! pitch bearing's slew of 16°, 16 bands), the sample MAD is often well below the population's,
+//! and every z is inflated with it: the law's tail is exponential, so an error of the scale
+//! changes the tail probability by a factor that grows with the threshold. In NumPy
+//! simulations during development (bands of 4 Gumbel terms, the largest z of a histogram
+//! against the threshold at 5·10⁻⁴/n), the law's threshold was exceeded by 1.6 % of 16-band
+//! histograms (30 times the level), 0.5 % of 64-band ones and 0.08 % of 300-band ones with a
+//! 31-band running median (1.7 times).
+//!
+//! So each threshold is the `z` that a band of its law exceeds with probability `p` *given*
+//! the estimation ([`ScaleEstimate`]): the root of `E[S(z·e^η + δ)] = p`, with `S` the
+//! band's survival function in population units, `η ~ N(0, 1.361/n)` the log of the MAD's
+//! relative error over the `n` tested bands (the MAD's asymptotic efficiency of 36.7 % at the
+//! normal, Rousseeuw & Croux, JASA 88 (1993), Table 1) and `δ ~ N(0, (π/2)(1/w + 1/n))` the
+//! error of a median over the `w` bands of a baseline window and of the centre, in z units.
+//! The log-normal form keeps the scale positive, which a normal error of the scale does not:
+//! on 16 bands that form gave no root below z = 25. In the same simulations the allowance held
+//! 0.18 %, 0.13 % and 0.050 % (16, 64 and 300 bands; the level 0.05 %). It is never below the
+//! law's own quantile, and the Gaussian bound gets it too
+//! ([`normal_threshold_estimated`], tested against a direct simulation of 16 normal bands).
+//! At 5·10⁻⁴/n and bands of 4 Gumbel terms it raises the threshold from 5.98 to 9.13 on 16
+//! bands, from 6.65 to 7.64 on 64 (31-band windows) and from 7.39 to 7.70 on 300.
+//!
+//! Measured (2026-12-25) as isolation / detection / false alarms / `unidentified` when not
+//! isolable, against the build without it: dev seeds 1000–1299 0.65 / 0.80 / 0.03 / 0.72 →
+//! 0.64 / 0.79 / 0.03 / 0.72, seeds 1300–1599 0.52 / 0.72 / 0.12 / 0.52 → 0.52 / 0.71 / 0.12
+//! / 0.50, the simulator's dev set 0.50 / 0.71 / 0.10 / 0.63 → 0.50 / 0.71 / 0.07 / 0.63,
+//! and the two slices whose false alarms prompted it (seeds 3700–4299) 0.61 / 0.77 / 0.26 /
+//! 0.61 → 0.61 / 0.76 / 0.23 / 0.56 and 0.55 / 0.73 / 0.26 / 0.69 → 0.54 / 0.73 / 0.24 /
+//! 0.67. Over the 1300 cases: four false alarms fewer (strokes of 10, 93 and 220° and a
+//! simulated trapezoid), six isolations and four `unidentified` verdicts of cases that cannot
+//! be isolated lost, mostly weak second groups on histograms of 250–475 bands, which the
+//! stricter threshold now calls noise at the stated level. Kept because α is what the
+//! report promises.
 //!
 //! # Consistency across directions
 //! A fault hit recurs at the same shaft angle on every pass over its spall, in both
@@ -436,6 +474,9 @@ pub struct PeakAnalysis {
     pub rejected_as_impulse: Vec<bool>,
     /// [`PeakConfig::independent_per_term`] of the thresholds (pass-peak statistic).
     pub independent_per_term: f64,
+    /// Bands in one running-median baseline window (at most the bands tested): with
+    /// `bands_tested`, how well the z units are known ([`ScaleEstimate`]).
+    pub baseline_bands: usize,
 }
 
 impl PeakAnalysis {
@@ -519,6 +560,139 @@ pub fn max_exp_mean_z_quantile(t: u32, n: f64, p: f64) -> f64 {
 /// too low: 12.2 against 13.2 at n = 4 and p = 3.7·10⁻⁸, 11.3 against 12.0 for the Gumbel
 /// law).
 pub fn pass_peak_thresholds(terms: &[u32], n: f64, p: f64) -> Vec<f64> {
+    thresholds_of_terms(terms, n, p, None)
+}
+
+/// [`pass_peak_thresholds`] allowing for the z scale's own estimation error (see the module
+/// docs, "The noise floor is itself estimated"): each band's threshold is the z that a band of
+/// its law exceeds with probability `p` when the median/MAD scale comes from `terms.len()`
+/// bands and each baseline from `baseline_bands`. Never below the exact law's.
+pub fn pass_peak_thresholds_estimated(
+    terms: &[u32],
+    n: f64,
+    p: f64,
+    baseline_bands: usize,
+) -> Vec<f64> {
+    let est = ScaleEstimate {
+        scale_bands: terms.len(),
+        baseline_bands,
+    };
+    thresholds_of_terms(terms, n, p, Some(est))
+}
+
+/// How the z units of a histogram are estimated: the MAD over `scale_bands` tested bands, each
+/// band's baseline the median of `baseline_bands` (the running-median window).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScaleEstimate {
+    /// Bands whose MAD gives the scale.
+    pub scale_bands: usize,
+    /// Bands in one running-median baseline window.
+    pub baseline_bands: usize,
+}
+
+/// Asymptotic variance of the sample MAD's logarithm times the sample size, for a normal law
+/// (the MAD's efficiency is 36.7 %: 1 / (2 · 0.3674)); P. J. Rousseeuw and C. Croux,
+/// "Alternatives to the median absolute deviation", JASA 88 (1993) 1273–1283, Table 1.
+const MAD_LOG_VARIANCE: f64 = 1.361;
+/// Asymptotic variance of the sample median times the sample size, in units of the squared
+/// robust scale, for a normal law: π/2.
+const MEDIAN_VARIANCE: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The `z` that a band exceeds with probability `p` when its z-score is computed with an
+/// estimated scale and baseline ([`ScaleEstimate`]): the root of
+/// `E[S(z·e^η + δ)] = p` with `S` the band's survival function in the population's z units,
+/// `η ~ N(0, 1.361/scale_bands)` (the log of the MAD's relative error) and
+/// `δ ~ N(0, (π/2)(1/baseline_bands + 1/scale_bands))` (the baseline's and the centre's
+/// error, in z units), the expectation by the trapezoidal rule over ±5 and ±4.5 standard
+/// deviations. At least `nominal`, the root of `S(z) = p`.
+fn estimated_upper_z(
+    survival: impl Fn(f64) -> f64,
+    p: f64,
+    nominal: f64,
+    est: ScaleEstimate,
+) -> f64 {
+    if !(nominal.is_finite() && p > 0.0 && p < 1.0) || est.scale_bands == 0 {
+        return nominal;
+    }
+    let n_scale = est.scale_bands as f64;
+    let n_base = est.baseline_bands.clamp(1, est.scale_bands) as f64;
+    let sd_eta = (MAD_LOG_VARIANCE / n_scale).sqrt();
+    let sd_delta = (MEDIAN_VARIANCE * (1.0 / n_base + 1.0 / n_scale)).sqrt();
+    let nodes = |half_width: f64, count: usize| -> Vec<(f64, f64)> {
+        let step = 2.0 * half_width / (count - 1) as f64;
+        let raw: Vec<(f64, f64)> = (0..count)
+            .map(|i| {
+                let x = -half_width + step * i as f64;
+                (x, (-0.5 * x * x).exp())
+            })
+            .collect();
+        let total: f64 = raw.iter().map(|r| r.1).sum();
+        raw.into_iter().map(|(x, w)| (x, w / total)).collect()
+    };
+    let eta: Vec<(f64, f64)> = nodes(5.0, 26)
+        .into_iter()
+        .map(|(x, w)| ((sd_eta * x).exp(), w))
+        .collect();
+    let delta: Vec<(f64, f64)> = nodes(4.5, 13)
+        .into_iter()
+        .map(|(x, w)| (sd_delta * x, w))
+        .collect();
+    let expected = |z: f64| -> f64 {
+        eta.iter()
+            .map(|&(e, we)| {
+                we * delta
+                    .iter()
+                    .map(|&(d, wd)| wd * survival(z * e + d))
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    if expected(nominal) <= p {
+        return nominal;
+    }
+    // The expectation falls with z; find an upper end, then bisect.
+    let mut hi = 2.0 * nominal.abs().max(1.0);
+    let mut grow = 0;
+    while expected(hi) > p && grow < 20 {
+        hi *= 2.0;
+        grow += 1;
+    }
+    let (mut a, mut b) = (nominal, hi);
+    for _ in 0..48 {
+        let m = 0.5 * (a + b);
+        if expected(m) > p {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// The Gaussian bound allowing for the estimated scale: the `z` that a standard normal band
+/// value exceeds with probability `p` when its z-score uses the median and MAD of `est`'s bands
+/// (see the module docs, "The noise floor is itself estimated"). At least `Φ⁻¹(1 − p)`.
+///
+/// ```
+/// use angle_diag::peaks::{normal_quantile, normal_threshold_estimated, ScaleEstimate};
+/// let few = ScaleEstimate { scale_bands: 16, baseline_bands: 16 };
+/// let many = ScaleEstimate { scale_bands: 100_000, baseline_bands: 100_000 };
+/// let p = 1e-4;
+/// assert!(normal_threshold_estimated(p, few) > normal_quantile(1.0 - p) + 1.0);
+/// assert!((normal_threshold_estimated(p, many) - normal_quantile(1.0 - p)).abs() < 0.01);
+/// ```
+pub fn normal_threshold_estimated(p: f64, est: ScaleEstimate) -> f64 {
+    let nominal = normal_quantile(1.0 - p);
+    estimated_upper_z(
+        |z| 0.5 * libm::erfc(z / std::f64::consts::SQRT_2),
+        p,
+        nominal,
+        est,
+    )
+}
+
+/// The thresholds of `terms`' bands, with or without the scale allowance.
+fn thresholds_of_terms(terms: &[u32], n: f64, p: f64, est: Option<ScaleEstimate>) -> Vec<f64> {
     // Distinct term counts and how many bands have each.
     let mut counts: Vec<(u32, usize)> = Vec::new();
     for &t in terms {
@@ -528,7 +702,7 @@ pub fn pass_peak_thresholds(terms: &[u32], n: f64, p: f64) -> Vec<f64> {
             None => counts.push((t, 1)),
         }
     }
-    let z = by_node(n, |laws| mixture_thresholds(laws, &counts, p));
+    let z = by_node(n, |laws| mixture_thresholds(laws, &counts, p, est));
     terms
         .iter()
         .map(|&t| {
@@ -545,7 +719,12 @@ pub fn pass_peak_thresholds(terms: &[u32], n: f64, p: f64) -> Vec<f64> {
 /// The threshold of each of `counts`' term counts (with the number of bands holding it) at
 /// tail probability `p`, in the units of the mixture of their laws (see
 /// [`pass_peak_thresholds`]).
-fn mixture_thresholds(laws: &MeanLaws, counts: &[(u32, usize)], p: f64) -> Vec<f64> {
+fn mixture_thresholds(
+    laws: &MeanLaws,
+    counts: &[(u32, usize)],
+    p: f64,
+    est: Option<ScaleEstimate>,
+) -> Vec<f64> {
     let total: f64 = counts.iter().map(|c| c.1 as f64).sum();
     let mix: Vec<(std::sync::Arc<MeanLaw>, f64, f64)> = counts
         .iter()
@@ -560,8 +739,17 @@ fn mixture_thresholds(laws: &MeanLaws, counts: &[(u32, usize)], p: f64) -> Vec<f
             .sum()
     };
     let mad = bisect(0.0, laws.support[1] - laws.support[0], |d| within(d) < 0.5);
+    let unit = 1.4826 * mad;
     mix.iter()
-        .map(|(l, _, r)| (l.upper_quantile(p) - med) * r / (1.4826 * mad))
+        .map(|(l, _, r)| {
+            let nominal = (l.upper_quantile(p) - med) * r / unit;
+            match est {
+                Some(est) => {
+                    estimated_upper_z(|z| 1.0 - l.cdf(med + z * unit / r), p, nominal, est)
+                }
+                None => nominal,
+            }
+        })
         .collect()
 }
 
@@ -1024,10 +1212,14 @@ pub(crate) fn pass_peak_thresholds_by_band(
     n: f64,
     p: f64,
     fill: f64,
+    baseline_bands: usize,
 ) -> Vec<f64> {
     let mut out = vec![fill; len];
     let terms: Vec<u32> = bands.iter().map(|&k| terms_of(k)).collect();
-    for (&k, z) in bands.iter().zip(pass_peak_thresholds(&terms, n, p)) {
+    for (&k, z) in bands
+        .iter()
+        .zip(pass_peak_thresholds_estimated(&terms, n, p, baseline_bands))
+    {
         out[k] = z;
     }
     out
@@ -1043,6 +1235,7 @@ fn trimmed_thresholds(
     trimmed: &[Option<f64>],
     n: f64,
     p: f64,
+    baseline_bands: usize,
 ) -> Vec<f64> {
     if h.statistic != BandStatistic::PassPeak || p.is_nan() || p <= 0.0 {
         return vec![f64::NEG_INFINITY; trimmed.len()];
@@ -1057,6 +1250,7 @@ fn trimmed_thresholds(
         n,
         p,
         f64::NEG_INFINITY,
+        baseline_bands,
     )
 }
 
@@ -1179,8 +1373,13 @@ pub fn find_with_drift(
     let bands_tested = tested.len();
     let alpha = cfg.false_alarm_probability.clamp(1e-12, 0.5);
     let p_band = alpha / bands_tested.max(1) as f64;
-    let gaussian = normal_quantile(1.0 - p_band) + cfg.z_margin;
-    let band_threshold = band_thresholds(h, &tested, cfg.independent_per_term, p_band, gaussian);
+    let est = ScaleEstimate {
+        scale_bands: tested.len(),
+        baseline_bands: (2 * half + 1).min(tested.len()),
+    };
+    let gaussian = gaussian_bound(p_band, cfg.z_margin, est);
+    let band_threshold =
+        band_thresholds(h, &tested, cfg.independent_per_term, p_band, gaussian, est);
     let z_threshold = tested
         .iter()
         .map(|&k| band_threshold[k])
@@ -1235,6 +1434,7 @@ pub fn find_with_drift(
             &trimmed,
             cfg.independent_per_term,
             (cfg.strongest_pass_out_alpha / candidates as f64).min(0.5),
+            est.baseline_bands,
         )
     } else {
         Vec::new()
@@ -1346,6 +1546,7 @@ pub fn find_with_drift(
         groups,
         rejected_as_impulse,
         independent_per_term: cfg.independent_per_term,
+        baseline_bands: est.baseline_bands,
     }
 }
 
@@ -1448,11 +1649,22 @@ pub(crate) fn targeted_thresholds(
     z_margin: f64,
 ) -> Vec<f64> {
     let p_band = alpha.clamp(1e-12, 0.5) / n.max(1) as f64;
-    let gaussian = normal_quantile(1.0 - p_band) + z_margin;
     let tested: Vec<usize> = (0..h.len())
         .filter(|&k| p.tested.get(k) == Some(&true))
         .collect();
-    band_thresholds(h, &tested, p.independent_per_term, p_band, gaussian)
+    let est = ScaleEstimate {
+        scale_bands: tested.len(),
+        baseline_bands: p.baseline_bands,
+    };
+    let gaussian = gaussian_bound(p_band, z_margin, est);
+    band_thresholds(h, &tested, p.independent_per_term, p_band, gaussian, est)
+}
+
+/// The Gaussian bound at tail probability `p_band`: `Φ⁻¹(1 − p_band) + z_margin`, or the
+/// bound allowing for the estimated scale ([`normal_threshold_estimated`]) where that is
+/// higher.
+fn gaussian_bound(p_band: f64, z_margin: f64, est: ScaleEstimate) -> f64 {
+    (normal_quantile(1.0 - p_band) + z_margin).max(normal_threshold_estimated(p_band, est))
 }
 
 /// The threshold of every band at tail probability `p_band`: the larger of the Gaussian bound
@@ -1464,6 +1676,7 @@ fn band_thresholds(
     independent_per_term: f64,
     p_band: f64,
     gaussian: f64,
+    est: ScaleEstimate,
 ) -> Vec<f64> {
     if h.statistic != BandStatistic::PassPeak {
         return vec![gaussian; h.len()];
@@ -1475,6 +1688,7 @@ fn band_thresholds(
         independent_per_term,
         p_band,
         gaussian,
+        est.baseline_bands,
     )
     .into_iter()
     .map(|z| gaussian.max(z))
@@ -1979,6 +2193,126 @@ mod tests {
     }
 
     #[test]
+    fn the_scale_allowance_holds_the_tail_probability_of_a_studentised_band() {
+        // The slow reference: 16 normal bands, z of the first against the sample median and
+        // 1.4826 × MAD of all 16, as `find` forms it when one baseline window spans them all.
+        let (bands, p) = (16usize, 1e-3);
+        let est = ScaleEstimate {
+            scale_bands: bands,
+            baseline_bands: bands,
+        };
+        let allowed = normal_threshold_estimated(p, est);
+        let nominal = normal_quantile(1.0 - p);
+        let mut rng = crate::testutil::uniform_lcg(11);
+        let mut normal = || {
+            // Box–Muller.
+            let (a, b) = (1.0 - rng(), rng());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        let reps = 200_000;
+        let (mut over_allowed, mut over_nominal) = (0usize, 0usize);
+        for _ in 0..reps {
+            let v: Vec<f64> = (0..bands).map(|_| normal()).collect();
+            let med = median(&mut v.clone());
+            let mad = median(&mut v.iter().map(|x| (x - med).abs()).collect::<Vec<_>>());
+            let z = (v[0] - med) / (1.4826 * mad);
+            over_allowed += usize::from(z > allowed);
+            over_nominal += usize::from(z > nominal);
+        }
+        let expected = p * reps as f64;
+        // The known-scale quantile is exceeded several times too often; the allowance holds
+        // the level within its Monte Carlo scatter and the approximation's error. Measured:
+        // z > 3.09 in 866 of 200 000 (4.3 p), z > 4.54 (the allowance) in 117 (0.6 p).
+        assert!(
+            over_nominal as f64 > 3.0 * expected,
+            "nominal {nominal:.2}: {over_nominal} of {reps}"
+        );
+        assert!(
+            (over_allowed as f64) < 1.6 * expected && (over_allowed as f64) > 0.5 * expected,
+            "allowed {allowed:.2}: {over_allowed} of {reps}, expected {expected}"
+        );
+    }
+
+    #[test]
+    fn the_scale_allowance_vanishes_on_many_bands_and_grows_on_few() {
+        let p = 1e-5;
+        let at = |bands: usize| {
+            let est = ScaleEstimate {
+                scale_bands: bands,
+                baseline_bands: bands,
+            };
+            (
+                normal_threshold_estimated(p, est),
+                pass_peak_thresholds_estimated(&vec![4; bands], f64::INFINITY, p, bands)[0],
+            )
+        };
+        let exact = (
+            normal_quantile(1.0 - p),
+            pass_peak_thresholds(&[4], f64::INFINITY, p)[0],
+        );
+        let huge = at(10_000_000);
+        assert!((huge.0 - exact.0).abs() < 0.01 && (huge.1 - exact.1).abs() < 0.02);
+        let (mut last_normal, mut last_law) = huge;
+        for bands in [1000, 300, 100, 30, 16] {
+            let (zn, zl) = at(bands);
+            assert!(
+                zn > last_normal && zl > last_law,
+                "{bands} bands: {zn}, {zl}"
+            );
+            (last_normal, last_law) = (zn, zl);
+        }
+        // 16 bands: the allowance is several z units.
+        assert!(last_law - exact.1 > 2.0, "{last_law} against {}", exact.1);
+    }
+
+    #[test]
+    fn noise_histograms_of_few_bands_raise_candidates_near_the_nominal_level() {
+        // Four passes over 16° (16 bands of 4 terms) of pure noise, 1000 seeds: how often does
+        // any band exceed its threshold at α = 0.01? With the known-scale law's threshold four
+        // times as often as α; with the allowance about as often.
+        let dirs = [
+            Direction::Forward,
+            Direction::Reverse,
+            Direction::Forward,
+            Direction::Reverse,
+        ];
+        let alpha = 0.01;
+        let cfg = PeakConfig {
+            false_alarm_probability: alpha,
+            ..PeakConfig::default()
+        };
+        let seeds = 1000;
+        let (mut allowed, mut nominal) = (0usize, 0usize);
+        for seed in 0..seeds {
+            let h = crate::testutil::stroke_passes_hist(
+                &dirs,
+                16.0,
+                3200,
+                rayleigh,
+                seed,
+                |_, _, _| 0.0,
+            );
+            let a = find(&h, &cfg);
+            assert_eq!(a.bands_tested, 16);
+            let top = a.z.iter().cloned().fold(f64::MIN, f64::max);
+            allowed += usize::from(top > a.z_threshold_max);
+            let exact = pass_peak_thresholds(&[4], f64::INFINITY, alpha / 16.0)[0]
+                .max(normal_quantile(1.0 - alpha / 16.0) + cfg.z_margin);
+            nominal += usize::from(top > exact);
+        }
+        let expected = alpha * seeds as f64;
+        // Measured: 40 and 5 of 1000.
+        assert!(
+            nominal as f64 > 2.5 * expected,
+            "nominal: {nominal} of {seeds}"
+        );
+        assert!(
+            (allowed as f64) < 1.6 * expected && (allowed as f64) > 0.2 * expected,
+            "allowed: {allowed} of {seeds}"
+        );
+    }
+
+    #[test]
     fn independent_values_per_term_follow_the_band_and_chunk() {
         // 1° crossed in 77 samples at 20 kHz by a 300 Hz band: k = 1.16.
         let n = independent_per_term(77.0, 300.0, 20_000.0);
@@ -2170,7 +2504,7 @@ mod tests {
                 let h = built_passes_hist(&dirs, rayleigh, 700 + seed, |_, _, _| 0.0);
                 let two_from = PeakConfig::default().two_out_from_passes;
                 let trimmed = trimmed_z(&h, two_from, 1.0, 15);
-                let thr = trimmed_thresholds(&h, two_from, &trimmed, f64::INFINITY, p);
+                let thr = trimmed_thresholds(&h, two_from, &trimmed, f64::INFINITY, p, 31);
                 for (z, t) in trimmed.iter().zip(&thr) {
                     if let Some(z) = z {
                         total += 1;
@@ -2178,7 +2512,8 @@ mod tests {
                     }
                 }
             }
-            // Measured: 0.0085, 0.053 and 0.201 of 4020 bands.
+            // Measured: 0.0072, 0.047 and 0.195 of 4020 bands (0.0085, 0.053 and 0.201 without
+            // the scale allowance: 200 bands, baseline windows of 31).
             let rate = over as f64 / total as f64;
             assert!(
                 rate <= 1.5 * p && rate >= 0.5 * p,
