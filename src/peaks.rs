@@ -93,8 +93,12 @@
 //! 0.67. Over the 1300 cases: four false alarms fewer (strokes of 10, 93 and 220° and a
 //! simulated trapezoid), six isolations and four `unidentified` verdicts of cases that cannot
 //! be isolated lost, mostly weak second groups on histograms of 250–475 bands, which the
-//! stricter threshold now calls noise at the stated level. Kept because α is what the
-//! report promises.
+//! stricter threshold now calls noise at the stated level. On a slice chosen on nothing (seeds
+//! 4300–4599) 0.59 / 0.74 / 0.23 / 0.47 → 0.58 / 0.72 / 0.19 / 0.47; on the held-out sets
+//! synthetic 0.67 / 0.86 / 0.15 / 0.73 both ways and simulated 0.46 / 0.69 / 0.15 / 0.68 →
+//! 0.46 / 0.67 / 0.15 / 0.68. It trades about one false alarm for one or two weak detections;
+//! kept because α is what the report promises, and on short strokes it was many times
+//! exceeded.
 //!
 //! # Consistency across directions
 //! A fault hit recurs at the same shaft angle on every pass over its spall, in both
