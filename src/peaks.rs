@@ -2227,13 +2227,24 @@ mod tests {
         // The known-scale quantile is exceeded several times too often; the allowance holds
         // the level within its Monte Carlo scatter and the approximation's error. Measured:
         // z > 3.09 in 866 of 200 000 (4.3 p), z > 4.54 (the allowance) in 117 (0.6 p).
+        assert_allowance_holds((over_nominal, over_allowed), expected, 3.0, [0.5, 1.6]);
+    }
+
+    /// Exceedance counts `(nominal, allowed)` against the `expected` count: the known-scale
+    /// threshold's more than `nominal_over` times it, the allowance's within `allowed` times.
+    fn assert_allowance_holds(
+        (nominal, allowed): (usize, usize),
+        expected: f64,
+        nominal_over: f64,
+        [lo, hi]: [f64; 2],
+    ) {
         assert!(
-            over_nominal as f64 > 3.0 * expected,
-            "nominal {nominal:.2}: {over_nominal} of {reps}"
+            nominal as f64 > nominal_over * expected,
+            "nominal: {nominal}, expected {expected}"
         );
         assert!(
-            (over_allowed as f64) < 1.6 * expected && (over_allowed as f64) > 0.5 * expected,
-            "allowed {allowed:.2}: {over_allowed} of {reps}, expected {expected}"
+            (allowed as f64) < hi * expected && (allowed as f64) > lo * expected,
+            "allowed: {allowed}, expected {expected}"
         );
     }
 
@@ -2306,14 +2317,7 @@ mod tests {
         }
         let expected = alpha * seeds as f64;
         // Measured: 40 and 5 of 1000.
-        assert!(
-            nominal as f64 > 2.5 * expected,
-            "nominal: {nominal} of {seeds}"
-        );
-        assert!(
-            (allowed as f64) < 1.6 * expected && (allowed as f64) > 0.2 * expected,
-            "allowed: {allowed} of {seeds}"
-        );
+        assert_allowance_holds((nominal, allowed), expected, 2.5, [0.2, 1.6]);
     }
 
     #[test]
