@@ -2207,12 +2207,7 @@ mod tests {
         };
         let allowed = normal_threshold_estimated(p, est);
         let nominal = normal_quantile(1.0 - p);
-        let mut rng = crate::testutil::uniform_lcg(11);
-        let mut normal = || {
-            // Box–Muller.
-            let (a, b) = (1.0 - rng(), rng());
-            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-        };
+        let mut normal = crate::testutil::normal_lcg(11);
         let reps = 200_000;
         let (mut over_allowed, mut over_nominal) = (0usize, 0usize);
         for _ in 0..reps {
@@ -2350,14 +2345,8 @@ mod tests {
         };
         (0..seeds)
             .filter(|&seed| {
-                let mut rng = crate::testutil::uniform_lcg(seed + 100);
-                // Box–Muller.
-                let x: Vec<f64> = (0..len)
-                    .map(|_| {
-                        let (u, v) = (1.0 - rng(), rng());
-                        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-                    })
-                    .collect();
+                let mut normal = crate::testutil::normal_lcg(seed + 100);
+                let x: Vec<f64> = (0..len).map(|_| normal()).collect();
                 let y = filter.filtfilt(&x).unwrap();
                 let env =
                     crate::amplitude::amplitude(&y, crate::amplitude::AmplitudeKind::Envelope);

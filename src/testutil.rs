@@ -13,6 +13,16 @@ pub(crate) fn uniform_lcg(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// A seeded stream of standard normal samples for test signals: Box–Muller on
+/// [`uniform_lcg`], `√(−2 ln(1 − u))·cos(2πv)`.
+pub(crate) fn normal_lcg(seed: u64) -> impl FnMut() -> f64 {
+    let mut rng = uniform_lcg(seed);
+    move || {
+        let (u, v) = (1.0 - rng(), rng());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
 /// A Rayleigh sample (the envelope of unit Gaussian noise) from a uniform `u` in [0, 1), by
 /// inversion.
 pub(crate) fn rayleigh(u: f64) -> f64 {
