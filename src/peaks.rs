@@ -2279,7 +2279,7 @@ mod tests {
     fn noise_histograms_of_few_bands_raise_candidates_near_the_nominal_level() {
         // Four passes over 16° (16 bands of 4 terms) of pure noise, 1000 seeds: how often does
         // any band exceed its threshold at α = 0.01? With the known-scale law's threshold four
-        // times as often as α; with the allowance about as often.
+        // times as often as α; with the allowance half as often.
         let dirs = [
             Direction::Forward,
             Direction::Reverse,
