@@ -206,6 +206,18 @@
 //! from `unidentified` to a wrong type); α = 0.01 removed two false alarms but lost an outer
 //! race and two `unidentified` verdicts of non-isolable cases.
 //!
+//! **A known bias (open).** Leaving the strongest passes out lowers a noise band's mean by
+//! the mean excess of the passes left out, and that excess shrinks as a pass's mean averages
+//! more chunks: with two of six passes out it is 0.49 of one term's standard deviation at one
+//! chunk a pass and 0.17 at eight (simulated; Blom's normal scores give 0.477/√c). Where the
+//! shaft lingers (a sine stroke's ends) a noise band of many chunks therefore sits above a
+//! baseline set by bands of one, by about 2.6 z in the trimmed units at eight chunks, and the
+//! check passes one-off impulses there (dev 4440: an impulse at a stroke end, trimmed z 4.33
+//! on passes that are not raised). Adding the expected shift back (session 21) lowered that
+//! z to 3.33 only and changed little (two of 42 false alarms on three dev slices, neutral on
+//! two others), so it was not kept; the trimmed scale there is twice the terms' spread, which
+//! points at band-to-band differences that the √terms weighting amplifies.
+//!
 //! On three or four passes the trimmed band leaves one pass out, so a coincidence of two
 //! one-off impulses keeps the weaker one, at a z of its own. Where the record's one-off
 //! impulses are frequent enough for that to be expected somewhere
