@@ -1219,8 +1219,9 @@ fn trimmed_at(h: &AngleHistogram, two_from: u32, k: usize) -> (f64, f64) {
     }
 }
 
-/// [`pass_peak_thresholds`] of the given `bands` (each of `terms_of(band)` terms, all sharing
-/// one z scale), as a vector over all `len` bands, `fill` elsewhere.
+/// [`pass_peak_thresholds_estimated`] of the given `bands` (each of `terms_of(band)` terms, all
+/// sharing one z scale, estimated from these bands and baselines of `baseline_bands`), as a
+/// vector over all `len` bands, `fill` elsewhere.
 pub(crate) fn pass_peak_thresholds_by_band(
     len: usize,
     bands: &[usize],
@@ -1242,9 +1243,9 @@ pub(crate) fn pass_peak_thresholds_by_band(
 }
 
 /// The noise threshold of every band of the trimmed histogram (`trimmed`, from
-/// [`trimmed_z`]) at tail probability `p`: the pass-peak law of its remaining terms
-/// ([`pass_peak_thresholds`]); `-inf` where the band has no trimmed value, or for other
-/// statistics.
+/// [`trimmed_z`]) at tail probability `p`: the pass-peak law of its remaining terms, allowing
+/// for the trimmed histogram's estimated scale ([`pass_peak_thresholds_estimated`]); `-inf`
+/// where the band has no trimmed value, or for other statistics.
 fn trimmed_thresholds(
     h: &AngleHistogram,
     two_from: u32,
@@ -1653,9 +1654,9 @@ pub fn require_consistency(
 }
 
 /// The z threshold of every band for a targeted test of `n` bands at family-wise level
-/// `alpha`: `max(Φ⁻¹(1 − α/n) + z_margin, G_T(α/n))` with `G_T` the pass-peak law of the
-/// band's terms ([`pass_peak_thresholds`]), in the z units of the histogram-wide test, whose
-/// scale every tested band shares. The same law and margin as the histogram-wide test, at the
+/// `alpha`: the larger of the Gaussian bound at α/n ([`gaussian_bound`]) and `G_T(α/n)`, the
+/// pass-peak law of the band's terms ([`pass_peak_thresholds_estimated`]), both allowing for
+/// the estimated scale of the histogram-wide test, whose z units every tested band shares. The same law and margin as the histogram-wide test, at the
 /// level of the smaller family. Bands that were not tested get the Gaussian bound.
 pub(crate) fn targeted_thresholds(
     h: &AngleHistogram,
@@ -1684,8 +1685,9 @@ fn gaussian_bound(p_band: f64, z_margin: f64, est: ScaleEstimate) -> f64 {
 }
 
 /// The threshold of every band at tail probability `p_band`: the larger of the Gaussian bound
-/// `gaussian` and, for the pass-peak statistic, the law of the band's terms over the `tested`
-/// bands ([`pass_peak_thresholds`]); `gaussian` for bands not tested and for other statistics.
+/// `gaussian` ([`gaussian_bound`] of `est`) and, for the pass-peak statistic, the law of the
+/// band's terms over the `tested` bands allowing for `est` ([`pass_peak_thresholds_estimated`]);
+/// `gaussian` for bands not tested and for other statistics.
 fn band_thresholds(
     h: &AngleHistogram,
     tested: &[usize],
