@@ -77,7 +77,9 @@
 //! `--verbose` (one line per case), `--case SEED` (one
 //! case in detail, of the simulator's sets too; `--png PATH` draws its histogram; with `EVAL_DUMP=1` in the environment
 //! it also lists the histogram bands around each group and companion, and around the
-//! angles listed in `EVAL_DUMP_AT=A,B,…`), `--write DIR` (write every case as
+//! angles listed in `EVAL_DUMP_AT=A,B,…`; with `EVAL_DUMP_ALL=FILE` it writes every band of
+//! the histogram to a CSV: value, terms, trimmed values and terms, passes, samples, z),
+//! `--write DIR` (write every case as
 //! `SEED.csv` plus `SEED-impacts.csv`, and an index `cases.csv` with the `angle-diag diagnose`
 //! flags that read it; the CSVs can be large). To measure what a disturbance costs, the
 //! environment variables `EVAL_NO_SLIP`, `EVAL_NO_SPUR` and `EVAL_NO_HUM` set every case's
@@ -1046,6 +1048,28 @@ fn print_details(d: &angle_diag::diagnose::Diagnosis, seed: u64, png: Option<Str
                 );
             }
         }
+    }
+    if let Ok(path) = std::env::var("EVAL_DUMP_ALL") {
+        let h = &d.histogram;
+        let mut out =
+            String::from("k,centre,test,terms,trimmed,tterms,trimmed2,tterms2,passes,counts,z\n");
+        for k in 0..h.len() {
+            out += &format!(
+                "{},{},{},{},{},{},{},{},{},{},{}\n",
+                k,
+                h.centre_deg(k),
+                h.test[k],
+                h.terms[k],
+                h.trimmed.get(k).copied().unwrap_or(f64::NAN),
+                h.trimmed_terms.get(k).copied().unwrap_or(f64::NAN),
+                h.trimmed_two.get(k).copied().unwrap_or(f64::NAN),
+                h.trimmed_two_terms.get(k).copied().unwrap_or(f64::NAN),
+                h.passes[k],
+                h.counts[k],
+                d.peaks.z[k]
+            );
+        }
+        std::fs::write(path, out).expect("write dump");
     }
     if let Some(png) = png {
         let fig = angle_diag::plot::HistogramFigure {
