@@ -1010,6 +1010,14 @@ fn comb_scan_explanation(
     ))
 }
 
+/// A group a recurrence check passed but the cross-pass count saw on one pass only
+/// ([`crate::peaks`], "Recurrence of a peak").
+fn seen_on_one_pass(g: &PeakGroup) -> bool {
+    g.recurrence == Recurrence::Unchecked
+        && g.pass_consistency
+            .is_some_and(|c| c.passes >= 3 && c.passes_hit == 1)
+}
+
 fn explain(
     ev: &Assessment,
     peaks: &PeakAnalysis,
@@ -1029,7 +1037,11 @@ fn explain(
         })
     };
     let counted = if ev.companions.is_empty() {
-        format!("{} peak groups", groups.len())
+        format!(
+            "{} peak group{}",
+            groups.len(),
+            if groups.len() == 1 { "" } else { "s" }
+        )
     } else {
         let at: Vec<String> = ev
             .companions
@@ -1068,12 +1080,31 @@ fn explain(
         }
         Verdict::None if !groups.is_empty() => {
             let best = m.scores.first();
+            // Where the groups lie: unchecked bands, or bands the count saw hit on one pass.
+            let once = groups.iter().filter(|g| seen_on_one_pass(g)).count();
+            let (one, rise) = if groups.len() == 1 && ev.companions.is_empty() {
+                ("it", "rises")
+            } else {
+                ("each", "rise")
+            };
+            let why = if once == groups.len() {
+                format!("{one} stood out on one pass only of the three or more that covered it")
+            } else if once == 0 {
+                format!(
+                    "{one} lies where a single pass, or passes in one direction only, covered \
+                     the shaft"
+                )
+            } else {
+                format!(
+                    "{one} lies where a single pass, or passes in one direction only, covered \
+                     the shaft, or stood out on one pass only of the three or more that did"
+                )
+            };
             format!(
-                "{counted} rise above the noise floor, but none was seen to recur: each lies \
-                 where a single pass, or passes in one direction only, covered the shaft, so it \
-                 cannot be told from a one-off impulse, and their spacings form no comb strong \
-                 enough to show a fault (best: {} with {:.2} nats, {:.2} needed). No fault is \
-                 named (confidence {:.2}).{orders}",
+                "{counted} {rise} above the noise floor, but none was seen to recur: {why}, so \
+                 it cannot be told from a one-off impulse, and no comb strong enough to show a \
+                 fault is seen (best: {} with {:.2} nats, {:.2} needed). No fault is named \
+                 (confidence {:.2}).{orders}",
                 best.map_or("none".to_string(), |b| spoken(b.fault)),
                 best.map_or(0.0, |b| b.score),
                 unchecked_min_evidence,
@@ -1228,32 +1259,8 @@ mod tests {
             ..SynthConfig::default()
         };
         let mut rec = generate(&cfg).unwrap().recording;
-        let fs = rec.sample_rate_hz;
-        // The first sample of pass `p` (0 forward, 1 reverse, 2 forward, ...) at `deg`.
-        let at = |rec: &Recording, pass: usize, deg: f64| -> usize {
-            let a = &rec.shaft_angle_deg;
-            let mut seen = 0;
-            for i in 1..a.len() {
-                let (lo, hi) = (a[i - 1].min(a[i]), a[i - 1].max(a[i]));
-                if lo < deg && deg <= hi && a[i] != a[i - 1] {
-                    if seen == pass {
-                        return i;
-                    }
-                    seen += 1;
-                }
-            }
-            panic!("pass {pass} does not reach {deg}°");
-        };
-        let knock = |rec: &mut Recording, i0: usize| {
-            for j in 0..400.min(rec.accel.len() - i0) {
-                let t = j as f64 / fs;
-                let w = 2.0 * std::f64::consts::PI * cfg.resonance_hz;
-                rec.accel[i0 + j] += 30.0 * (-0.02 * w * t).exp() * (w * t).sin();
-            }
-        };
         for (pass, deg) in [(0, 50.0), (1, 50.0), (2, 93.0), (3, 136.0)] {
-            let i = at(&rec, pass, deg);
-            knock(&mut rec, i);
+            knock(&mut rec, pass, deg, cfg.resonance_hz);
         }
         // The four knocks are one-off impulses frequent enough on four passes that two are
         // expected to coincide somewhere: by default two passes are left out, and the
@@ -1276,6 +1283,85 @@ mod tests {
         );
         assert!(d.companions.is_empty(), "{:?}", d.companions);
         assert_eq!(d.verdict, Verdict::Unidentified);
+    }
+
+    /// The first sample of pass `pass` (0 forward, 1 reverse, 2 forward, ...) at `deg`.
+    fn pass_sample(rec: &Recording, pass: usize, deg: f64) -> usize {
+        let a = &rec.shaft_angle_deg;
+        let mut seen = 0;
+        for i in 1..a.len() {
+            let (lo, hi) = (a[i - 1].min(a[i]), a[i - 1].max(a[i]));
+            if lo < deg && deg <= hi && a[i] != a[i - 1] {
+                if seen == pass {
+                    return i;
+                }
+                seen += 1;
+            }
+        }
+        panic!("pass {pass} does not reach {deg}°");
+    }
+
+    /// Adds a knock (a decaying ring of amplitude 30 at the resonance) where pass `pass`
+    /// reaches `deg`.
+    fn knock(rec: &mut Recording, pass: usize, deg: f64, resonance_hz: f64) {
+        let i0 = pass_sample(rec, pass, deg);
+        let fs = rec.sample_rate_hz;
+        for j in 0..400.min(rec.accel.len() - i0) {
+            let t = j as f64 / fs;
+            let w = 2.0 * std::f64::consts::PI * resonance_hz;
+            rec.accel[i0 + j] += 30.0 * (-0.02 * w * t).exp() * (w * t).sin();
+        }
+    }
+
+    /// A lone group the recurrence checks pass (here by turning their floors down, as the
+    /// trimmed band's bias at a sine stroke's end does in practice) but that the cross-pass
+    /// count saw on one pass of four is no evidence of a fault: the verdict is `none`, and the
+    /// explanation says why. The same knock on every pass is a group that recurs: a fault
+    /// of unknown type.
+    #[test]
+    fn a_lone_group_seen_on_one_pass_of_four_names_no_fault() {
+        let cfg = SynthConfig {
+            fault: None,
+            sample_rate_hz: 4000.0,
+            resonance_hz: 1400.0,
+            seed: 3,
+            ..SynthConfig::default()
+        };
+        let mut dc = DiagnoseConfig::new(cfg.geometry);
+        dc.peaks.direction_consistency_z = -100.0;
+        dc.peaks.direction_consistency_ratio = 0.0;
+        dc.peaks.strongest_pass_out_z = -100.0;
+        dc.peaks.strongest_pass_out_ratio = 0.0;
+        dc.peaks.strongest_pass_out_alpha = 0.0;
+        let lone = |d: &Diagnosis| match d.peaks.groups.as_slice() {
+            [g] => g.clone(),
+            other => panic!("{} groups: {}", other.len(), d.explanation),
+        };
+        let mut once = generate(&cfg).unwrap().recording;
+        knock(&mut once, 1, 50.0, cfg.resonance_hz);
+        let d = diagnose(&once, &dc).unwrap();
+        let g = lone(&d);
+        assert!((g.angle_deg - 50.0).abs() < 3.0, "{}", g.angle_deg);
+        let counts = g.pass_consistency.unwrap();
+        assert_eq!((counts.passes_hit, counts.passes), (1, 4));
+        assert_eq!(g.recurrence, Recurrence::Unchecked);
+        assert_eq!(d.verdict, Verdict::None, "{}", d.explanation);
+        assert!(
+            d.explanation
+                .starts_with("1 peak group rises above the noise floor")
+                && d.explanation.contains("it stood out on one pass only"),
+            "{}",
+            d.explanation
+        );
+        let mut every = generate(&cfg).unwrap().recording;
+        for pass in 0..4 {
+            knock(&mut every, pass, 50.0, cfg.resonance_hz);
+        }
+        let d = diagnose(&every, &dc).unwrap();
+        let g = lone(&d);
+        assert_eq!(g.pass_consistency.unwrap().passes_hit, 4);
+        assert_eq!(g.recurrence, Recurrence::Verified);
+        assert_eq!(d.verdict, Verdict::Unidentified, "{}", d.explanation);
     }
 
     /// The paper's bearing: FTF 0.4412, so a 4° spall arc spans 9.07° of shaft angle (its

@@ -111,7 +111,8 @@
 //! # Verdict
 //! - no group: [`Verdict::None`];
 //! - groups none of which was seen to recur (none [`Recurrence::Verified`]): on a record that
-//!   tests recurrence, groups at the unchecked ends of strokes; on one that cannot (one-way
+//!   tests recurrence, groups at the unchecked ends of strokes, or seen on one pass only of
+//!   three or more (see [`crate::peaks`], "Recurrence of a peak"); on one that cannot (one-way
 //!   rotation, a single pass: [`Recurrence::Untestable`]), two or more groups seen in the
 //!   histogram (a lone group with the companions of [`crate::companion`] keeps the rules
 //!   below). Each could be a one-off impulse, so only a comb can show a fault: the fault

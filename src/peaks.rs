@@ -264,6 +264,34 @@
 //! checks turned off). [`crate::matching`] asks more of groups that could have been seen to
 //! recur and were not.
 //!
+//! A group is `Verified` when one of its peaks is, unless the cross-pass count of
+//! [`crate::consistency`] contradicts it: on a band that three or more passes covered, the
+//! count saw the hit stand above the per-pass noise on exactly one of them, and on no other
+//! within ± 1 band. That is what a one-off impulse gives, and what the checks above let
+//! through where the trimmed band is biased upwards (a sine stroke's ends, "A known bias"
+//! above) or where the drift test vouches for an impulse; such a group is `Unchecked`: it
+//! could have been seen to recur, and was not. A count of none is no contradiction: a fault
+//! below the per-pass noise raises every pass's mean without standing out on any, which is
+//! what the mean-based checks see. Nor is a count on two passes, where a count cannot tell.
+//! A lone group that is `Unchecked` is then no evidence of a fault ([`crate::matching`],
+//! "Verdict"). Measured (2026-12-25, isolation / detection / false alarms / `unidentified`
+//! when not isolable), against the same build without it:
+//! - dev seeds 1000–1299 unchanged (0.64 / 0.79 / 0.03 / 0.72); seeds 1300–1599 0.52 / 0.71 /
+//!   0.12 / 0.50 → 0.52 / 0.70 / 0.12 / 0.50 (a ball fault's `unidentified`, on three groups
+//!   of which two were seen on one pass of one, lost);
+//! - the slices the rule was read from (seeds 3700–4599): false alarms 0.23 → 0.20, 0.24 →
+//!   0.21 and 0.19 → 0.15 (six healthy sine and start-stop records, lone groups seen on one
+//!   of 4–10 passes), with one inner race's `unidentified` and one `unidentified` of a case
+//!   that cannot be isolated lost;
+//! - the simulator's dev set: 0.50 / 0.71 / 0.07 / 0.63 → 0.50 / 0.70 / 0.05 / 0.63;
+//! - the next unseen slice, run after the rule was chosen (seeds 4600–4899, `--first 3600`):
+//!   0.58 / 0.75 / 0.25 / 0.48 → 0.58 / 0.75 / 0.25 / 0.48, one ball fault's `unidentified`
+//!   lost (a lone group seen on one pass of five) and no false alarm removed: its false alarms
+//!   are groups on bands of two passes, which the count cannot judge.
+//!
+//! Over the seven sets, seven false alarms fewer for five fault or `unidentified` verdicts
+//! lost: kept, since a lone group is the whole of such a verdict's evidence.
+//!
 //! # Groups
 //! A spall gives two hits close together, the entry and the exit (paper Fig. 17: bands 27 and
 //! 33). Peaks closer than [`PeakConfig::merge_deg`] are merged into one group. A group's centre
@@ -431,7 +459,9 @@ pub enum Recurrence {
     /// passes do (see the module docs).
     Verified,
     /// No check could apply to this band (the end of a stroke, two passes in one direction),
-    /// although they apply over most of the record: the peak may be a one-off impulse.
+    /// although they apply over most of the record: the peak may be a one-off impulse. Also a
+    /// group whose hit the cross-pass count saw on one pass only of three or more (see the
+    /// module docs, "Recurrence of a peak").
     Unchecked,
     /// The record tests recurrence over less than half of its bands (one-way rotation over a
     /// few turns, or the checks turned off): only the spacing of the groups can tell hits from
@@ -1545,7 +1575,13 @@ pub fn find_with_drift(
         }
     }
 
-    let groups = group_peaks(h, &peaks, cfg.merge_deg, None);
+    let groups = group_peaks(
+        h,
+        &peaks,
+        cfg.merge_deg,
+        None,
+        cfg.pass_consistency.min_passes,
+    );
 
     let mut tested_mask = vec![false; n];
     for &k in &tested {
@@ -1567,12 +1603,16 @@ pub fn find_with_drift(
     }
 }
 
-/// Merges peaks closer than `merge_deg` into groups.
+/// Merges peaks closer than `merge_deg` into groups. A group is [`Recurrence::Verified`] when
+/// one of its peaks is, unless the cross-pass `consistency` saw its hit on exactly one of the
+/// `min_count_passes` or more passes that covered it (see the module docs, "Recurrence of a
+/// peak"): then [`Recurrence::Unchecked`].
 fn group_peaks(
     h: &AngleHistogram,
     peaks: &[Peak],
     merge_deg: f64,
     consistency: Option<&PassConsistency>,
+    min_count_passes: u32,
 ) -> Vec<PeakGroup> {
     let mut groups: Vec<PeakGroup> = Vec::new();
     let mut current: Vec<Peak> = Vec::new();
@@ -1598,7 +1638,13 @@ fn group_peaks(
             z: current.iter().map(|p| p.z).fold(f64::MIN, f64::max),
             passes: h.passes[band],
             recurrence: if current.iter().any(|p| p.recurrence == Recurrence::Verified) {
-                Recurrence::Verified
+                let seen_once = pass_consistency
+                    .is_some_and(|c| c.passes >= min_count_passes.max(3) && c.passes_hit == 1);
+                if seen_once {
+                    Recurrence::Unchecked
+                } else {
+                    Recurrence::Verified
+                }
             } else {
                 current[0].recurrence
             },
@@ -1649,7 +1695,13 @@ pub fn require_consistency(
                 .map_or(true, |c| c.verdict != BandVerdict::Inconsistent)
         });
     }
-    analysis.groups = group_peaks(h, &analysis.peaks, cfg.merge_deg, Some(&judged));
+    analysis.groups = group_peaks(
+        h,
+        &analysis.peaks,
+        cfg.merge_deg,
+        Some(&judged),
+        cfg.pass_consistency.min_passes,
+    );
     analysis
 }
 
@@ -2627,6 +2679,64 @@ mod tests {
             assert!(!near(128.5, 137.5), "seed {seed}: {:?}", a.groups);
             assert!(near(154.5, 161.5), "seed {seed}: {:?}", a.groups);
         }
+    }
+
+    /// A group a check verified is `Unchecked` when the cross-pass count contradicts it: on a
+    /// band that three or more passes covered, the hit stood above the per-pass noise on
+    /// exactly one of them, as a one-off impulse does. A hit the count saw on two or more
+    /// passes, or on none (a fault below the per-pass noise raises every pass's mean), stays
+    /// verified, and so does one on a band of two passes, where a count cannot tell.
+    #[test]
+    fn a_group_the_count_saw_on_one_pass_only_is_not_verified() {
+        // Six passes over 120°: an impulse on pass 2 at 60.2°, a hit on every pass at 90.2°.
+        let hits: Vec<(usize, f64, f64)> = std::iter::once((2, 60.2, 40.0))
+            .chain((0..6).map(|p| (p, 90.2, 40.0)))
+            .collect();
+        let (h, cons) = passes_with_hits(6, &hits, 3);
+        let verified_peak = |angle: f64| {
+            let band = h.band_of(angle).unwrap();
+            Peak {
+                band,
+                angle_deg: h.centre_deg(band),
+                amplitude: 1.0,
+                z: 10.0,
+                recurrence: Recurrence::Verified,
+            }
+        };
+        let group_at = |angle: f64, c: &PassConsistency| {
+            let g = group_peaks(&h, &[verified_peak(angle)], 5.0, Some(c), 3);
+            assert_eq!(g.len(), 1);
+            (g[0].recurrence, g[0].pass_consistency.unwrap())
+        };
+        let (impulse, counts) = group_at(60.5, &cons);
+        assert_eq!((counts.passes_hit, counts.passes), (1, 6));
+        assert_eq!(impulse, Recurrence::Unchecked);
+        let (hit, counts) = group_at(90.5, &cons);
+        assert_eq!((counts.passes_hit, counts.passes), (6, 6));
+        assert_eq!(hit, Recurrence::Verified);
+        // Counts set by hand: (passes hit, passes) → the group's recurrence.
+        for (passes_hit, passes, want) in [
+            (1, 3, Recurrence::Unchecked),
+            (1, 8, Recurrence::Unchecked),
+            (0, 6, Recurrence::Verified),
+            (2, 6, Recurrence::Verified),
+            (1, 2, Recurrence::Verified),
+        ] {
+            let band = BandConsistency {
+                passes_hit,
+                passes,
+                tail_probability: 1.0,
+                verdict: BandVerdict::Inconsistent,
+            };
+            let c = PassConsistency {
+                bands: vec![band; cons.bands.len()],
+                ..cons.clone()
+            };
+            assert_eq!(group_at(60.5, &c).0, want, "{passes_hit} of {passes}");
+        }
+        // Without counts (the band search) a verified peak makes a verified group.
+        let g = group_peaks(&h, &[verified_peak(60.5)], 5.0, None, 3);
+        assert_eq!(g[0].recurrence, Recurrence::Verified);
     }
 
     /// The strongest-passes-out check needs a band of the window to reach both the z floor

@@ -70,7 +70,8 @@ pub struct GroupJson {
     pub direction_balance: Option<f64>,
     /// Whether the group was seen to recur: `verified` (a recurrence check applied and
     /// passed), `unchecked` (none could apply to its bands, although the record tests
-    /// recurrence elsewhere) or `untestable` (a record that tests recurrence over less than
+    /// recurrence elsewhere, or the cross-pass count saw the hit on one pass only of three or
+    /// more) or `untestable` (a record that tests recurrence over less than
     /// half of its bands, such as one-way rotation); see [`crate::peaks::Recurrence`].
     pub recurrence_check: crate::peaks::Recurrence,
     /// Cross-pass consistency: `passes_hit` of `passes`, the binomial tail and the verdict
