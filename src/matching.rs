@@ -86,7 +86,18 @@
 //! accident; each covered but empty tooth costs what the physics makes it cost (above); the
 //! last two terms pay for the search, over the
 //! distinguishable spacings in the window and over the pairs that could anchor a comb (the
-//! look-elsewhere effect: a chance comb is easy among many groups). Above 40 groups, combs
+//! look-elsewhere effect: a chance comb is easy among many groups).
+//!
+//! **Known optimism among many groups (measured, not changed).** The members past the two
+//! anchors are counted as if they had been named in advance; a comb through many scattered
+//! groups collects some by chance, which the binomial tail `P(K ≥ m − 2)`, `K ~ Binomial(n − 2,
+//! 2τ/α)`, would charge. Of 400 draws of 18 groups uniform over 1000° of the paper's bearing,
+//! 81 reach 2 nats as `E` stands, 1 with the tail. Built and measured (session 22): on the
+//! dev slices of seeds 1000–1599, 3700–3999 and 4600–4899 it fixed no false alarm (the
+//! healthy records' combs of six of 19 groups kept 2.15 nats) and made seven faults'
+//! verdicts worse on records of 6–19 groups (five isolations lost, three of them to `none`;
+//! two `unidentified` → `none`), against two wrong types and one type of a case that cannot
+//! be isolated turned `unidentified`; so it was not kept. Above 40 groups, combs
 //! are anchored only on pairs of near neighbours (8 by angle) at most 8 teeth apart, which
 //! bounds the work on a long record full of impulses; the cost term is kept as it is, so
 //! the evidence stays conservative. [`CombEvidence`] gives
