@@ -177,6 +177,18 @@
 //!   `unidentified` → `ball`); seeds 1300–1599 0.49 / 0.72 / 0.17 / 0.59 → 0.50 / 0.71 / 0.13
 //!   / 0.59; on the simulator's dev set no verdict changed.
 //!
+//! A coincidence of two one-off impulses, one each way within the reach, passes this check,
+//! and on start-stop records rich in impulses it makes lone groups on the stroke ends' bands
+//! of two passes (dev 4644, 4648, 4774: `unidentified` on healthy records). Counting such
+//! coincidences as [`crate::consistency::PassConsistency::two_impulse_coincidences`] does
+//! for three or four passes (`E = B₂ (2r + 1) p_e (s + 3) p_e`, `B₂` the bands of one pass
+//! each way, `s` the reach in bands) and calling those groups unchecked where `E > 0.5` was
+//! measured (session 22): on seeds 4600–4899 false alarms 0.25 → 0.15, but isolation 0.58 →
+//! 0.57, detection 0.75 → 0.73 and `unidentified` when not isolable 0.48 → 0.43; on seeds
+//! 1000–1299 detection 0.79 → 0.74 and `unidentified` when not isolable 0.72 → 0.63 for one
+//! false alarm. `E` on the faults lost (0.7–51) overlapped that of the false alarms fixed
+//! (2.1–6.1): a fault's own one-off hits raise `p_e` too. Not kept.
+//!
 //! Recordings with one direction only (one-way rotation) are not checked: every band is
 //! passed once there, and the spacing test of [`crate::matching`] has to tell a comb of hits
 //! from scattered impulses.
