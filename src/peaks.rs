@@ -296,13 +296,18 @@
 //!   of 4–10 passes), with one inner race's `unidentified` and one `unidentified` of a case
 //!   that cannot be isolated lost;
 //! - the simulator's dev set: 0.50 / 0.71 / 0.07 / 0.63 → 0.50 / 0.70 / 0.05 / 0.63;
-//! - the next unseen slice, run after the rule was chosen (seeds 4600–4899, `--first 3600`):
+//! - two slices no one had run, after the rule was chosen: seeds 4600–4899 (`--first 3600`)
 //!   0.58 / 0.75 / 0.25 / 0.48 → 0.58 / 0.75 / 0.25 / 0.48, one ball fault's `unidentified`
-//!   lost (a lone group seen on one pass of five) and no false alarm removed: its false alarms
-//!   are groups on bands of two passes, which the count cannot judge.
+//!   lost (a lone group seen on one pass of five) and no false alarm removed (its false
+//!   alarms are groups on bands of two passes, which the count cannot judge); seeds
+//!   4900–5199 (`--first 3900`) 0.57 / 0.73 / 0.20 / 0.56 → 0.57 / 0.73 / 0.16 / 0.56, two
+//!   healthy sine records' `unidentified` made `none` and nothing lost.
 //!
-//! Over the seven sets, seven false alarms fewer for five fault or `unidentified` verdicts
-//! lost: kept, since a lone group is the whole of such a verdict's evidence.
+//! Over the eight sets, nine false alarms fewer for five fault or `unidentified` verdicts
+//! lost: kept, since a lone group is the whole of such a verdict's evidence. On the held-out
+//! sets, run afterwards to report: synthetic 0.67 / 0.86 / 0.15 / 0.73 → 0.67 / 0.86 / 0.12 /
+//! 0.73, simulator 0.46 / 0.67 / 0.15 / 0.68 → 0.46 / 0.65 / 0.15 / 0.66 (three lone groups
+//! of faults seen on one pass of several).
 //!
 //! # Groups
 //! A spall gives two hits close together, the entry and the exit (paper Fig. 17: bands 27 and
