@@ -1082,13 +1082,19 @@ fn explain(
             let best = m.scores.first();
             // Where the groups lie: unchecked bands, or bands the count saw hit on one pass.
             let once = groups.iter().filter(|g| seen_on_one_pass(g)).count();
-            let (one, rise) = if groups.len() == 1 && ev.companions.is_empty() {
-                ("it", "rises")
+            let (one, rise, none) = if groups.len() == 1 && ev.companions.is_empty() {
+                ("it", "rises", "it was not")
             } else {
-                ("each", "rise")
+                ("each", "rise", "none was")
+            };
+            let covering = match (groups.as_slice(), once) {
+                ([g], 1) => g
+                    .pass_consistency
+                    .map_or("three or more".to_string(), |c| c.passes.to_string()),
+                _ => "three or more".to_string(),
             };
             let why = if once == groups.len() {
-                format!("{one} stood out on one pass only of the three or more that covered it")
+                format!("{one} stood out on one pass only of the {covering} that covered it")
             } else if once == 0 {
                 format!(
                     "{one} lies where a single pass, or passes in one direction only, covered \
@@ -1101,7 +1107,7 @@ fn explain(
                 )
             };
             format!(
-                "{counted} {rise} above the noise floor, but none was seen to recur: {why}, so \
+                "{counted} {rise} above the noise floor, but {none} seen to recur: {why}, so \
                  it cannot be told from a one-off impulse, and no comb strong enough to show a \
                  fault is seen (best: {} with {:.2} nats, {:.2} needed). No fault is named \
                  (confidence {:.2}).{orders}",
@@ -1349,7 +1355,8 @@ mod tests {
         assert!(
             d.explanation
                 .starts_with("1 peak group rises above the noise floor")
-                && d.explanation.contains("it stood out on one pass only"),
+                && d.explanation
+                    .contains("it stood out on one pass only of the 4 that covered it"),
             "{}",
             d.explanation
         );
