@@ -1257,13 +1257,7 @@ mod tests {
         // and 50° + 86°, where the ball predicts its next hits. The cross-pass count shows
         // 50° on two passes of four: the group is a coincidence, and a search for its
         // companions would only type impulses.
-        let cfg = SynthConfig {
-            fault: None,
-            sample_rate_hz: 4000.0,
-            resonance_hz: 1400.0,
-            seed: 3,
-            ..SynthConfig::default()
-        };
+        let cfg = healthy_paper_profile();
         let mut rec = generate(&cfg).unwrap().recording;
         for (pass, deg) in [(0, 50.0), (1, 50.0), (2, 93.0), (3, 136.0)] {
             knock(&mut rec, pass, deg, cfg.resonance_hz);
@@ -1289,6 +1283,18 @@ mod tests {
         );
         assert!(d.companions.is_empty(), "{:?}", d.companions);
         assert_eq!(d.verdict, Verdict::Unidentified);
+    }
+
+    /// A healthy record of the paper's profile (two cycles, four passes over 0–144°) at
+    /// 4 kHz, its resonance at 1400 Hz: the ground the knock tests add impulses to.
+    fn healthy_paper_profile() -> SynthConfig {
+        SynthConfig {
+            fault: None,
+            sample_rate_hz: 4000.0,
+            resonance_hz: 1400.0,
+            seed: 3,
+            ..SynthConfig::default()
+        }
     }
 
     /// The first sample of pass `pass` (0 forward, 1 reverse, 2 forward, ...) at `deg`.
@@ -1326,13 +1332,7 @@ mod tests {
     /// of unknown type.
     #[test]
     fn a_lone_group_seen_on_one_pass_of_four_names_no_fault() {
-        let cfg = SynthConfig {
-            fault: None,
-            sample_rate_hz: 4000.0,
-            resonance_hz: 1400.0,
-            seed: 3,
-            ..SynthConfig::default()
-        };
+        let cfg = healthy_paper_profile();
         let mut dc = DiagnoseConfig::new(cfg.geometry);
         dc.peaks.direction_consistency_z = -100.0;
         dc.peaks.direction_consistency_ratio = 0.0;
