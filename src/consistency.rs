@@ -185,6 +185,15 @@ pub struct BandConsistency {
     pub verdict: BandVerdict,
 }
 
+impl BandConsistency {
+    /// The hit stood above the per-pass noise on exactly one of the three or more passes that
+    /// covered the band: what a one-off impulse gives, and no sign of recurrence
+    /// ([`crate::peaks`], "Recurrence of a peak").
+    pub fn seen_on_one_pass_only(&self) -> bool {
+        self.passes >= 3 && self.passes_hit == 1
+    }
+}
+
 /// Consistency of every band.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PassConsistency {

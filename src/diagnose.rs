@@ -1010,14 +1010,6 @@ fn comb_scan_explanation(
     ))
 }
 
-/// A group a recurrence check passed but the cross-pass count saw on one pass only
-/// ([`crate::peaks`], "Recurrence of a peak").
-fn seen_on_one_pass(g: &PeakGroup) -> bool {
-    g.recurrence == Recurrence::Unchecked
-        && g.pass_consistency
-            .is_some_and(|c| c.passes >= 3 && c.passes_hit == 1)
-}
-
 fn explain(
     ev: &Assessment,
     peaks: &PeakAnalysis,
@@ -1081,7 +1073,14 @@ fn explain(
         Verdict::None if !groups.is_empty() => {
             let best = m.scores.first();
             // Where the groups lie: unchecked bands, or bands the count saw hit on one pass.
-            let once = groups.iter().filter(|g| seen_on_one_pass(g)).count();
+            let once = groups
+                .iter()
+                .filter(|g| {
+                    g.recurrence == Recurrence::Unchecked
+                        && g.pass_consistency
+                            .is_some_and(|c| c.seen_on_one_pass_only())
+                })
+                .count();
             let (one, rise, none) = if groups.len() == 1 && ev.companions.is_empty() {
                 ("it", "rises", "it was not")
             } else {

@@ -1592,13 +1592,7 @@ pub fn find_with_drift(
         }
     }
 
-    let groups = group_peaks(
-        h,
-        &peaks,
-        cfg.merge_deg,
-        None,
-        cfg.pass_consistency.min_passes,
-    );
+    let groups = group_peaks(h, &peaks, cfg.merge_deg, None);
 
     let mut tested_mask = vec![false; n];
     for &k in &tested {
@@ -1621,15 +1615,14 @@ pub fn find_with_drift(
 }
 
 /// Merges peaks closer than `merge_deg` into groups. A group is [`Recurrence::Verified`] when
-/// one of its peaks is, unless the cross-pass `consistency` saw its hit on exactly one of the
-/// `min_count_passes` or more passes that covered it (see the module docs, "Recurrence of a
-/// peak"): then [`Recurrence::Unchecked`].
+/// one of its peaks is, unless the cross-pass `consistency` saw its hit on one only of three
+/// or more passes ([`BandConsistency::seen_on_one_pass_only`]; see the module docs,
+/// "Recurrence of a peak"): then [`Recurrence::Unchecked`].
 fn group_peaks(
     h: &AngleHistogram,
     peaks: &[Peak],
     merge_deg: f64,
     consistency: Option<&PassConsistency>,
-    min_count_passes: u32,
 ) -> Vec<PeakGroup> {
     let mut groups: Vec<PeakGroup> = Vec::new();
     let mut current: Vec<Peak> = Vec::new();
@@ -1655,9 +1648,7 @@ fn group_peaks(
             z: current.iter().map(|p| p.z).fold(f64::MIN, f64::max),
             passes: h.passes[band],
             recurrence: if current.iter().any(|p| p.recurrence == Recurrence::Verified) {
-                let seen_once = pass_consistency
-                    .is_some_and(|c| c.passes >= min_count_passes.max(3) && c.passes_hit == 1);
-                if seen_once {
+                if pass_consistency.is_some_and(|c| c.seen_on_one_pass_only()) {
                     Recurrence::Unchecked
                 } else {
                     Recurrence::Verified
@@ -1712,13 +1703,7 @@ pub fn require_consistency(
                 .map_or(true, |c| c.verdict != BandVerdict::Inconsistent)
         });
     }
-    analysis.groups = group_peaks(
-        h,
-        &analysis.peaks,
-        cfg.merge_deg,
-        Some(&judged),
-        cfg.pass_consistency.min_passes,
-    );
+    analysis.groups = group_peaks(h, &analysis.peaks, cfg.merge_deg, Some(&judged));
     analysis
 }
 
@@ -2721,7 +2706,7 @@ mod tests {
             }
         };
         let group_at = |angle: f64, c: &PassConsistency| {
-            let g = group_peaks(&h, &[verified_peak(angle)], 5.0, Some(c), 3);
+            let g = group_peaks(&h, &[verified_peak(angle)], 5.0, Some(c));
             assert_eq!(g.len(), 1);
             (g[0].recurrence, g[0].pass_consistency.unwrap())
         };
@@ -2752,7 +2737,7 @@ mod tests {
             assert_eq!(group_at(60.5, &c).0, want, "{passes_hit} of {passes}");
         }
         // Without counts (the band search) a verified peak makes a verified group.
-        let g = group_peaks(&h, &[verified_peak(60.5)], 5.0, None, 3);
+        let g = group_peaks(&h, &[verified_peak(60.5)], 5.0, None);
         assert_eq!(g[0].recurrence, Recurrence::Verified);
     }
 

@@ -1051,8 +1051,10 @@ fn print_details(d: &angle_diag::diagnose::Diagnosis, seed: u64, png: Option<Str
     }
     if let Ok(path) = std::env::var("EVAL_DUMP_ALL") {
         let h = &d.histogram;
-        let mut out =
-            String::from("k,centre,test,terms,trimmed,tterms,trimmed2,tterms2,passes,counts,z\n");
+        let mut out = String::from(
+            "band,centre_deg,test,terms,trimmed,trimmed_terms,trimmed_two,trimmed_two_terms,\
+             passes,samples,z\n",
+        );
         for k in 0..h.len() {
             out += &format!(
                 "{},{},{},{},{},{},{},{},{},{},{}\n",
