@@ -227,8 +227,16 @@
 //! check passes one-off impulses there (dev 4440: an impulse at a stroke end, trimmed z 4.33
 //! on passes that are not raised). Adding the expected shift back (session 21) lowered that
 //! z to 3.33 only and changed little (two of 42 false alarms on three dev slices, neutral on
-//! two others), so it was not kept; the trimmed scale there is twice the terms' spread, which
-//! points at band-to-band differences that the √terms weighting amplifies.
+//! two others), so it was not kept; the trimmed scale there is twice the terms' spread.
+//! That is the trimming's own doing, not band-to-band differences that the √terms weighting
+//! amplifies (session 22, 150 healthy sine and start-stop dev records with spurious impulses
+//! and hum turned off, `EVAL_NO_SPUR=1 EVAL_NO_HUM=1`, every band's `(value − baseline)·√T`
+//! in units of its histogram's robust scale): the combined histogram's spread is 1.00–1.02 at
+//! every term count up to 55, but the trimmed one's is 1.12 at 5–13 terms and 1.35 at 21–34,
+//! its median +1.06 there. With the impulses and hum on, the combined histogram's spread
+//! at 34–55 terms is 1.6: the record's impulses strike the bands where the shaft lingers.
+//! A fix would standardise each trimmed band against its own null law (its passes, chunks
+//! per pass and passes left out), in scale as well as in centre.
 //!
 //! On three or four passes the trimmed band leaves one pass out, so a coincidence of two
 //! one-off impulses keeps the weaker one, at a z of its own. Where the record's one-off
