@@ -1076,9 +1076,8 @@ fn explain(
             let once = groups
                 .iter()
                 .filter(|g| {
-                    g.recurrence == Recurrence::Unchecked
-                        && g.pass_consistency
-                            .is_some_and(|c| c.seen_on_one_pass_only())
+                    g.pass_consistency
+                        .is_some_and(|c| c.seen_on_one_pass_only())
                 })
                 .count();
             let (one, rise, none) = if groups.len() == 1 && ev.companions.is_empty() {
@@ -1092,18 +1091,14 @@ fn explain(
                     .map_or("three or more".to_string(), |c| c.passes.to_string()),
                 _ => "three or more".to_string(),
             };
+            let unchecked =
+                "lies where a single pass, or passes in one direction only, covered the shaft";
             let why = if once == groups.len() {
                 format!("{one} stood out on one pass only of the {covering} that covered it")
             } else if once == 0 {
-                format!(
-                    "{one} lies where a single pass, or passes in one direction only, covered \
-                     the shaft"
-                )
+                format!("{one} {unchecked}")
             } else {
-                format!(
-                    "{one} lies where a single pass, or passes in one direction only, covered \
-                     the shaft, or stood out on one pass only of the three or more that did"
-                )
+                format!("{one} {unchecked}, or stood out on one pass only of the three or more that did")
             };
             format!(
                 "{counted} {rise} above the noise floor, but {none} seen to recur: {why}, so \

@@ -1655,14 +1655,13 @@ fn group_peaks(
             amplitude: current.iter().map(|p| p.amplitude).fold(0.0, f64::max),
             z: current.iter().map(|p| p.z).fold(f64::MIN, f64::max),
             passes: h.passes[band],
-            recurrence: if current.iter().any(|p| p.recurrence == Recurrence::Verified) {
-                if pass_consistency.is_some_and(|c| c.seen_on_one_pass_only()) {
-                    Recurrence::Unchecked
-                } else {
-                    Recurrence::Verified
-                }
-            } else {
-                current[0].recurrence
+            recurrence: match (
+                current.iter().any(|p| p.recurrence == Recurrence::Verified),
+                pass_consistency.is_some_and(|c| c.seen_on_one_pass_only()),
+            ) {
+                (true, false) => Recurrence::Verified,
+                (true, true) => Recurrence::Unchecked,
+                (false, _) => current[0].recurrence,
             },
             pass_consistency,
             peaks: std::mem::take(current),
